@@ -21,7 +21,7 @@ PUBLIC_MODULES = [
     "nanostage.trajectory",
     "nanostage.metrics",
     "nanostage.control",
-    "nanostage.observer",
+    "nanostage.compensators",
     "nanostage.sim",
     "nanostage.io",
     "nanostage.experiments",

@@ -20,6 +20,8 @@ import pytest
 
 from nanostage import Stage
 from nanostage.cli import main
+from nanostage.compensators.config import ObserverConfig
+from nanostage.compensators.smoother import SmootherResult
 from nanostage.estimate import FrictionEstimate
 from nanostage.friction import GMS, Coulomb, LuGre, Stribeck, response
 from nanostage.identify import (
@@ -35,8 +37,6 @@ from nanostage.identify import (
     zero_phase_derivatives,
 )
 from nanostage.io import Log
-from nanostage.observer.config import ObserverConfig
-from nanostage.observer.smoother import SmootherResult
 
 T = 1e-3
 M, FV, FC, OFF = 12.0, 40.0, 3.0, -0.4

@@ -1,4 +1,4 @@
-"""Kalman-filter friction observer (nanostage.observer) against independent references.
+"""Kalman-filter friction observer (nanostage.compensators) against independent references.
 
 The founding paper ([1] in ``KalmanFrictionObserver``): A. Amthor, S. Zschaeck, C. Ament,
 "Position control on nanometer scale based on an adaptive friction compensation scheme",
@@ -29,15 +29,15 @@ from filterpy.kalman import KalmanFilter
 from scipy import linalg, signal
 
 import nanostage
-from nanostage.observer import (
+from nanostage.compensators import (
     ConstantR,
     KalmanFrictionObserver,
     VelocityScaledR,
-    _kernels,
     continuous_model,
     discretize,
 )
-from nanostage.observer.schedules import pack_schedule
+from nanostage.compensators._kernels import kalman as _kernels
+from nanostage.compensators.schedules import pack_schedule
 
 EPS = np.finfo(float).eps
 

@@ -1,4 +1,4 @@
-"""RTS smoother of the friction observer's model (nanostage.observer.smoother).
+"""RTS smoother of the friction observer's model (nanostage.compensators.smoother).
 
 References, none of them the package's own code:
 
@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
-from nanostage.observer import KalmanFrictionObserver, VelocityScaledR
-from nanostage.observer.smoother import kalman_filter, rts_smoother, spd_solve
+from nanostage.compensators import KalmanFrictionObserver, VelocityScaledR
+from nanostage.compensators.smoother import kalman_filter, rts_smoother, spd_solve
 
 
 def zoh(m: float, T: float) -> tuple[np.ndarray, np.ndarray]:

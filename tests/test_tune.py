@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
+from nanostage.compensators import ConstantR, ObserverConfig, VelocityScaledR
 from nanostage.experiments.tune import UNSTABLE_PENALTY, _decode, tune, tuning_runs
-from nanostage.observer import ConstantR, ObserverConfig, VelocityScaledR
 
 
 @pytest.fixture(scope="module")

@@ -11,8 +11,9 @@ metrics
     Tracking-error figures, among them the founding paper's NRMSE.
 control
     The discrete (nonlinear) PID and its tuning rule.
-observer
-    The Kalman-filter friction observer and its R schedules.
+compensators
+    Friction compensators fed forward in the loop (the Kalman friction observer and its
+    R schedules first), built from the nominal stage.
 sim
     The compiled multirate closed loop (``simulate``) and its result.
 experiments
@@ -25,12 +26,12 @@ identify
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import control, experiments, friction, identify, metrics, observer, trajectory
+from . import compensators, control, experiments, friction, identify, metrics, trajectory
+from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .control import PID
 from .estimate import estimate
 from .experiments import reproduce, tune
 from .metrics import nrmse, peak, rms
-from .observer import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .sim import SimulationResult, simulate
 from .stage import Stage
 from .trajectory import Trajectory, point_to_point, sine
@@ -49,6 +50,7 @@ __all__ = [
     "Trajectory",
     "VelocityScaledR",
     "__version__",
+    "compensators",
     "control",
     "estimate",
     "experiments",
@@ -56,7 +58,6 @@ __all__ = [
     "identify",
     "metrics",
     "nrmse",
-    "observer",
     "peak",
     "point_to_point",
     "reproduce",

@@ -1,9 +1,9 @@
 """Friction as the stage has it: the Kalman observer and the RTS smoother over a measured log.
 
 :func:`estimate` runs the friction observer of the closed loop
-(:class:`~nanostage.observer.KalmanFrictionObserver`, the same compiled step) over a
+(:class:`~nanostage.compensators.KalmanFrictionObserver`, the same compiled step) over a
 :class:`~nanostage.io.Log` and, offline, the Rauch-Tung-Striebel smoother over the same
-model (:func:`~nanostage.observer.smoother.rts_smoother`). :func:`tune_observer` derives a
+model (:func:`~nanostage.compensators.smoother.rts_smoother`). :func:`tune_observer` derives a
 default tuning from the log when none is given; its rule is documented there and in
 ``docs/validation.md``.
 """
@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from . import _validate as check
+from .compensators.config import ObserverConfig
+from .compensators.kalman import KalmanFrictionObserver
+from .compensators.smoother import SmootherResult, kalman_filter, rts_smoother
 from .io import Log, atomic_write_text
-from .observer.config import ObserverConfig
-from .observer.kalman import KalmanFrictionObserver
-from .observer.smoother import SmootherResult, kalman_filter, rts_smoother
 
 # search range of the friction random-walk variance, relative to the drive-force variance
 _QF_RANGE = (1e-10, 1e2)

@@ -114,7 +114,7 @@ def load_log_from_args(args: argparse.Namespace, path: Path | None = None):
 
 def observer_config_from_args(args: argparse.Namespace):
     """The ``--observer-config`` file as an :class:`ObserverConfig`, or None."""
-    from ..observer.config import ObserverConfig
+    from ..compensators.config import ObserverConfig
 
     if args.observer_config is None:
         return None

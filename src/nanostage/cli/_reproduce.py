@@ -35,7 +35,7 @@ def load_configs(path: Path | None):
         ``(constant, adaptive)``: the file's Q and R with a constant R, and with the file's
         velocity-scaled law (the paper's law if the file has none).
     """
-    from ..observer import ConstantR, ObserverConfig, VelocityScaledR
+    from ..compensators import ConstantR, ObserverConfig, VelocityScaledR
 
     if path is None:
         return ObserverConfig.paper(), ObserverConfig.paper(adaptive=True)

@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as check
+from ..compensators import KalmanFrictionObserver
 from ..control import PID
 from ..friction import GMS, FrictionModel
-from ..observer import KalmanFrictionObserver
 from ..sim import SimulationResult, simulate
 from ..stage import Stage
 from ..trajectory import Trajectory, point_to_point

@@ -13,8 +13,8 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as check
+from ..compensators import ObserverConfig
 from ..control import PID
-from ..observer import ObserverConfig
 from ..sim import SimulationResult, simulate
 from ..stage import Stage
 from ..trajectory import Trajectory, point_to_point, sine

@@ -16,8 +16,8 @@ import math
 import numpy as np
 
 from .. import _validate as check
+from ..compensators import KalmanFrictionObserver
 from ..control import PID
-from ..observer import KalmanFrictionObserver
 from ..stage import Stage
 
 #: eigenvalues this close to z = 1 are the observer's unexcited dF/dt random walk

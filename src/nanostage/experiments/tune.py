@@ -29,8 +29,8 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as check
+from ..compensators import ObserverConfig, VelocityScaledR
 from ..control import PID
-from ..observer import ObserverConfig, VelocityScaledR
 from ..stage import Stage
 from . import paper
 from .reproduce import RunSpec, run_one

@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 
 from .. import _validate as check
+from ..compensators.config import ObserverConfig
 from ..estimate import FrictionEstimate, estimate
 from ..io import Log
-from ..observer.config import ObserverConfig
 from ..stage import Stage
 from .crossval import Validation, inverse_dynamics
 from .fit import MODELS, FitResult, fit_gms, fit_lugre, fit_stribeck, from_idim

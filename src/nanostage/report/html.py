@@ -112,7 +112,7 @@ def _friction_summary(model) -> str:
 
 
 def _schedule_text(schedule) -> str:
-    from ..observer import VelocityScaledR
+    from ..compensators import VelocityScaledR
 
     if isinstance(schedule, VelocityScaledR):
         return (
@@ -124,7 +124,7 @@ def _schedule_text(schedule) -> str:
 
 def _observer_items(label: str, config, stage) -> list[tuple[str, str]]:
     """Q, R, schedule and bandwidth of one tuning (bandwidth: a property of the tuning)."""
-    from ..observer import VelocityScaledR
+    from ..compensators import VelocityScaledR
 
     q = ", ".join(f"{v:.3g}" for v in config.Q)
     items = [

@@ -12,9 +12,9 @@ import math
 import numpy as np
 from numba import njit
 
+from ..compensators._kernels.kalman import FR, kf_step
 from ..control._kernels import pid_step
 from ..friction._kernels import step as friction_step
-from ..observer._kernels import FR, kf_step
 from ..stage import (
     DELAY,
     FORCE_NOISE,
@@ -53,7 +53,7 @@ def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
 
     ``sp`` is ``Stage.pack()``; ``friction = (code, params, state)``; ``pid = (params,
     state)``; ``observer = (enabled, F, B, Q, r, d, x, P)`` in scaled units (see
-    :mod:`nanostage.observer._kernels`); ``rng`` a ``numpy.random.Generator``;
+    :mod:`nanostage.compensators._kernels.kalman`); ``rng`` a ``numpy.random.Generator``;
     ``limits = (runaway, sat_limit)``.
 
     Noise: for each sensor sample, one standard-normal draw for the force noise (held

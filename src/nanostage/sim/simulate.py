@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
+from ..compensators import KalmanFrictionObserver
 from ..control import PID, pid_init
-from ..observer import KalmanFrictionObserver
 from ..stage import Stage
 from ..trajectory import Trajectory
 from . import _loop

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _validate as check
-from . import _kernels
+from ._kernels import kalman as _kernels
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class VelocityScaledR:
 
     Examples
     --------
-    >>> from nanostage.observer import VelocityScaledR
+    >>> from nanostage.compensators import VelocityScaledR
     >>> VelocityScaledR(reference_velocity=1e-5).factor(1e-5)
     2.0
     """

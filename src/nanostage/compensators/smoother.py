@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from .. import _validate as check
-from ._kernels import NX, V, kf_step, measurement_variance
+from ._kernels.kalman import NX, V, kf_step, measurement_variance
 from .kalman import KalmanFrictionObserver
 
 # a pivot below this share of its (unit) diagonal is a direction with no variance
@@ -300,8 +300,8 @@ def rts_smoother(
     Examples
     --------
     >>> import numpy as np
-    >>> from nanostage.observer import KalmanFrictionObserver
-    >>> from nanostage.observer.smoother import rts_smoother
+    >>> from nanostage.compensators import KalmanFrictionObserver
+    >>> from nanostage.compensators.smoother import rts_smoother
     >>> obs = KalmanFrictionObserver(1.0, 1.0, 1e-3, Q=[0, 0, 1e-2, 1e-6], R=1e-12)
     >>> res = rts_smoother(obs, np.zeros(50), np.zeros(50))
     >>> res.smoothed.shape

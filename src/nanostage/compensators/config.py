@@ -49,7 +49,7 @@ class ObserverConfig:
 
     Examples
     --------
-    >>> from nanostage.observer import ObserverConfig
+    >>> from nanostage.compensators import ObserverConfig
     >>> ObserverConfig.paper().R
     1000000000.0
     """
@@ -224,7 +224,7 @@ class ObserverConfig:
         str
             The TOML text.
         """
-        text = "# nanostage observer tuning, SI units (see nanostage.observer.config)\n"
+        text = "# nanostage observer tuning, SI units (see nanostage.compensators.config)\n"
         text += tomli_w.dumps(self.to_dict())
         if path is not None:
             atomic_write_text(path, text)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import _validate as check
-from . import _kernels
+from ._kernels import kalman as _kernels
 from .schedules import ConstantR, VelocityScaledR, pack_schedule
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -230,7 +230,7 @@ class KalmanFrictionObserver:
     Examples
     --------
     >>> import numpy as np
-    >>> from nanostage.observer import KalmanFrictionObserver
+    >>> from nanostage.compensators import KalmanFrictionObserver
     >>> obs = KalmanFrictionObserver(10.0, 5.0, 1.6e-4, Q=[1e-16, 1e2, 1e17, 1e2], R=1e9)
     >>> bool(np.isclose(obs.B[0], 5.0 * 1.6e-4**2 / (2 * 10.0), rtol=1e-14, atol=0.0))
     True
