@@ -98,6 +98,8 @@ def quantize(value, step):
 def closed_loop(stage, ref, pid, observer, friction, seed):
     """The multirate loop of nanostage.simulate, written plainly (SI units, NumPy).
 
+    ``stage`` is the plant; the controller side reads only ``pid`` (its gains and output
+    limit) and ``observer`` (its model, its own k_A for the feedforward), never ``stage``.
     Returns an array with columns ref, x, y, v, u, F, F_hat, innovation per control step.
     """
     # the documented noise: per sensor sample a force draw, then a sensor draw, from
@@ -145,13 +147,15 @@ def closed_loop(stage, ref, pid, observer, friction, seed):
         # PID: backward-Euler integral, Tustin derivative, conditional integration
         d_new = ((2 * tau - T) * deriv + 2 * pid.kd * (e - e_prev)) / (2 * tau + T)
         i_new = integral + pid.ki * T * e
-        u_cmd = pid.kp * e + i_new + d_new + f_hat / ka
-        if u_cmd > i_max:
+        u_ff = 0.0 if observer is None else f_hat / observer.force_constant
+        u_cmd = pid.kp * e + i_new + d_new + u_ff
+        u_lim = pid.output_limit
+        if u_cmd > u_lim:
             i_new = integral if e > 0 else i_new
-            u_cmd = i_max
-        elif u_cmd < -i_max:
+            u_cmd = u_lim
+        elif u_cmd < -u_lim:
             i_new = integral if e < 0 else i_new
-            u_cmd = -i_max
+            u_cmd = -u_lim
         integral, deriv, e_prev = i_new, d_new, e
         u = min(max(quantize(u_cmd, lsb), -i_max), i_max)
         out[k] = (ref[k], x, y, v, u, f, f_hat, innov)

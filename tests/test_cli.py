@@ -203,3 +203,37 @@ def test_simulate_parquet_trace(tmp_path):
     assert main(argv) == 0
     frame = pd.read_parquet(out / "trace.parquet")
     assert list(frame.columns)[:2] == ["t [s]", "reference [m]"] and len(frame) > 1000
+
+
+def test_simulate_plant_differs_from_the_nominal_stage(tmp_path):
+    # --stage is what the controller is designed on, --plant what is simulated
+    import dataclasses
+
+    from nanostage import Stage
+
+    nominal = Stage.default()
+    plant = dataclasses.replace(nominal, force_constant=1.2 * nominal.force_constant)
+    plant.to_toml(tmp_path / "plant.toml")
+    base = ["simulate", "--duration-s", "0.5", "--observer", "kalman"]
+    assert main([*base, "--out", str(tmp_path / "same")]) == 0
+    assert main([*base, "--plant", str(tmp_path / "plant.toml"), "--out", str(tmp_path / "p")]) == 0
+    same = json.loads((tmp_path / "same" / "summary.json").read_text())
+    other = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert same["plant"] == same["stage"] == other["stage"]
+    assert other["plant"]["force_constant"] == pytest.approx(1.2 * nominal.force_constant)
+    # the controller is the nominal one in both runs; the plant's response differs
+    assert other["controller"] == same["controller"]
+    assert other["rms_error_nm"] != same["rms_error_nm"]
+
+
+def test_simulate_plant_at_another_control_rate_is_refused(tmp_path):
+    import dataclasses
+
+    from nanostage import Stage
+
+    plant = dataclasses.replace(Stage.default(), control_rate=5_000.0)
+    plant.to_toml(tmp_path / "plant.toml")
+    out = tmp_path / "out"
+    proc = _run("simulate", "--plant", str(tmp_path / "plant.toml"), "--out", str(out))
+    assert proc.returncode == 2 and "--plant control_rate" in proc.stderr
+    assert proc.stderr.count("\n") == 1 and not out.exists()

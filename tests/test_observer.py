@@ -40,6 +40,8 @@ from nanostage.compensators._kernels import kalman as _kernels
 from nanostage.compensators.schedules import pack_schedule
 
 EPS = np.finfo(float).eps
+# the R laws here keep no state of their own
+NO_STATE = np.zeros(0)
 
 
 def default_stage() -> nanostage.Stage:
@@ -319,7 +321,7 @@ def test_kf_step_equals_its_numpy_twin(adaptive):
     ref = np.empty((pos.size, 4))
     u_prev = 0.0
     for k in range(pos.size):
-        _kernels.kf_step(Fs, Bs, Qs, r, d, x, P, u_prev, pos[k] / d[0], tmp)
+        _kernels.kf_step(Fs, Bs, Qs, r, NO_STATE, d, x, P, u_prev, pos[k] / d[0], tmp)
         v_pred = (obs.F @ xn + obs.B * u_prev)[1]
         Rk = obs.R * min(1.0 + (abs(v_pred) / 1e-4) ** 2, 50.0) if adaptive else obs.R
         xn, Pn = naive_step(obs.F, obs.B, obs.Q, Rk, xn, Pn, u_prev, pos[k], joseph=True)
@@ -358,7 +360,7 @@ def _joseph_covariances(obs, current, position):
     out = np.empty((position.size, 4, 4))
     u_prev = 0.0
     for k in range(position.size):
-        _kernels.kf_step(Fs, Bs, Qs, r, d, x, P, u_prev, position[k] / d[0], tmp)
+        _kernels.kf_step(Fs, Bs, Qs, r, NO_STATE, d, x, P, u_prev, position[k] / d[0], tmp)
         out[k] = P
         u_prev = current[k]
     return out * np.outer(d, d), x * d
@@ -456,7 +458,9 @@ def _run_final_gain(obs, n, R=None):
     x = obs_r.x0 / d
     P = obs_r.P0 / np.outer(d, d)
     zeros = np.zeros(n)
-    _kernels.run_filter(Fs, Bs, Qs, r, d, x, P, zeros, zeros, np.empty((n, 4)), np.empty(n))
+    _kernels.run_filter(
+        Fs, Bs, Qs, r, NO_STATE, d, x, P, zeros, zeros, np.empty((n, 4)), np.empty(n)
+    )
     return P[:, 0] / r[_kernels.R_BASE] * d / d[0]
 
 
@@ -612,10 +616,10 @@ def test_kernel_measurement_variance_equals_factor_times_r():
     R = 3.7e-19
     for sched in (VelocityScaledR.paper(), VelocityScaledR(1e-6, exponent=0.5, max_factor=7.0)):
         r = pack_schedule(sched, R)
-        got = np.array([_kernels.measurement_variance(r, float(x)) for x in v])
+        got = np.array([_kernels.measurement_variance(r, NO_STATE, float(x)) for x in v])
         np.testing.assert_allclose(got, sched.factor(v) * R, rtol=4 * EPS)
     r = pack_schedule(ConstantR(), R)
-    assert all(_kernels.measurement_variance(r, float(x)) == R for x in v[:50])
+    assert all(_kernels.measurement_variance(r, NO_STATE, float(x)) == R for x in v[:50])
 
 
 def test_velocity_scaled_r_lowers_the_stationary_gain():

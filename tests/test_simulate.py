@@ -162,7 +162,7 @@ def test_bad_arguments_name_the_argument():
     stage = _lugre_stage()
     ref = sine(2e-6, 1.0, 0.05, stage.control_rate)
     pid = PID.for_stage(stage)
-    with pytest.raises(ValueError, match="stage must be"):
+    with pytest.raises(ValueError, match="plant must be"):
         simulate("stage", ref, pid)
     with pytest.raises(ValueError, match="reference must be"):
         simulate(stage, np.zeros(3), pid)

@@ -75,7 +75,14 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from ..sim import simulate
     from ..stage import Stage
 
+    # the controller is designed on the nominal stage; the plant is what is simulated
     stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
+    plant = Stage.from_toml(args.plant) if args.plant else stage
+    if plant.control_rate != stage.control_rate:
+        raise UsageError(
+            f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
+            f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
+        )
     ref, start, traj_meta, label = _reference(args, stage.control_rate)
     pid = PID.for_stage(stage, args.bandwidth_hz)
     observer = None
@@ -85,7 +92,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         constant, adaptive = load_configs(args.observer_config)
         cfg = adaptive if args.observer == "kalman-adaptive" else constant
         observer = cfg.build(stage.mass, stage.force_constant, stage.control_period)
-    result = simulate(stage, ref, pid, observer, seed=args.seed)
+    result = simulate(plant, ref, pid, observer, seed=args.seed)
     summary: dict[str, Any] = {
         **result.summary(start),
         "observer": args.observer,
@@ -99,6 +106,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "derivative_cutoff_hz": pid.derivative_cutoff_hz,
         },
         "stage": stage.to_dict(),
+        "plant": plant.to_dict(),
         "nanostage_version": __version__,
     }
     fig = result.plot()
@@ -132,7 +140,16 @@ def add_parser(sub) -> None:
     from ..experiments.paper import DEFAULT_BANDWIDTH_HZ
 
     sim = sub.add_parser("simulate", help="closed-loop run: PID with or without the observer")
-    sim.add_argument("--stage", type=existing_file, help="stage TOML (default: Stage.default())")
+    sim.add_argument(
+        "--stage",
+        type=existing_file,
+        help="nominal stage TOML the controller is designed on (default: Stage.default())",
+    )
+    sim.add_argument(
+        "--plant",
+        type=existing_file,
+        help="stage TOML of the simulated plant (default: the --stage one)",
+    )
     sim.add_argument("--trajectory", choices=["sine", "linear"], default="sine")
     sim.add_argument("--amplitude-nm", type=number(0, 1e8, low_open=True), default=2000.0)
     sim.add_argument("--frequency-hz", type=number(0, 100, low_open=True), default=0.5)

@@ -1,24 +1,20 @@
-"""Kalman-filter friction observer on the state ``[x, v, F, dF/dt]``.
-
-Continuous model (the founding paper's eq. 6, force constant in the input):
-
-    dx/dt = v,  m dv/dt = k_A i - F,  dF/dt = F',  dF'/dt = w
-
-with the friction ``F`` and its rate driven by process noise. Discretised by zero-order
-hold of the current over the control period ``T``: ``[F B; 0 1] = expm([A b; 0 0] T)``.
-The printed input vector of the paper lacks ``k_A`` in its position row; the exact
-``B = [k_A T^2 / (2 m), k_A T / m, 0, 0]`` follows from the matrix exponential.
+"""Kalman-filter friction observer on the state ``[x, v, F, dF/dt]``, the first
+compensator: its model is in :mod:`.kalman_model`, its compiled step in
+:mod:`._kernels.kalman`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
 from .. import _validate as check
-from ._kernels import kalman as _kernels
+from . import _kernels
+from ._base import Compensator
+from ._kernels import kalman as _kk
+from .kalman_model import as_covariance, discretize, stationary_prior
 from .schedules import ConstantR, VelocityScaledR, pack_schedule
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -28,156 +24,10 @@ if TYPE_CHECKING:  # pragma: no cover
 PAPER_Q_NM = (100.0, 1e20, 1e35, 1e20)
 PAPER_R_NM = 1e27
 NM2_TO_M2 = 1e-18
-# doublings cover 2^100 Riccati steps, far beyond any mode float64 can resolve
-_MAX_DOUBLINGS = 100
-
-
-def continuous_model(mass: float, force_constant: float) -> tuple[np.ndarray, np.ndarray]:
-    """Continuous-time ``A`` (4x4) and ``b`` (4,) of the observer's model.
-
-    Parameters
-    ----------
-    mass : float
-        Slider mass ``m`` (kg).
-    force_constant : float
-        Force constant ``k_A`` (N/A).
-
-    Returns
-    -------
-    A : numpy.ndarray
-        State matrix of ``d/dt [x, v, F, F'] = A [x, v, F, F'] + b i``.
-    b : numpy.ndarray
-        Input vector (current ``i`` in A).
-    """
-    A = np.zeros((4, 4))
-    A[0, 1] = 1.0
-    A[1, 2] = -1.0 / mass
-    A[2, 3] = 1.0
-    b = np.array([0.0, force_constant / mass, 0.0, 0.0])
-    return A, b
-
-
-def discretize(mass: float, force_constant: float, period: float) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-order-hold discretisation of :func:`continuous_model` by the matrix exponential.
-
-    Parameters
-    ----------
-    mass : float
-        Slider mass (kg).
-    force_constant : float
-        Force constant (N/A).
-    period : float
-        Sampling period ``T`` (s).
-
-    Returns
-    -------
-    F : numpy.ndarray
-        Transition matrix (4x4).
-    B : numpy.ndarray
-        Input vector (4,): ``[k_A T^2/(2m), k_A T/m, 0, 0]``.
-
-    References
-    ----------
-    .. [1] C. Van Loan, "Computing integrals involving the matrix exponential", IEEE
-       Trans. Autom. Control 23(3), 395-404, 1978.
-    """
-    from scipy.linalg import expm  # at call time: keeps `import nanostage` light
-
-    A, b = continuous_model(mass, force_constant)
-    M = np.zeros((5, 5))
-    M[:4, :4] = A
-    M[:4, 4] = b
-    E = expm(M * period)
-    return E[:4, :4].copy(), E[:4, 4].copy()
-
-
-def _as_cov(name: str, value, n: int) -> np.ndarray:
-    """``value`` (``n`` variances or an ``n x n`` matrix) as a read-only symmetric PSD copy."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(
-            f"{name} must be {n} variances or a {n}x{n} matrix, got {value!r}"
-        ) from None
-    if arr.ndim == 1 and arr.size == n:
-        arr = np.diag(arr)
-    if arr.shape != (n, n):
-        raise ValueError(f"{name} must be {n} variances or a {n}x{n} matrix, got shape {arr.shape}")
-    bad = np.argwhere(~np.isfinite(arr))
-    if bad.size:
-        i, j = bad[0]
-        raise ValueError(
-            f"{name} must hold only finite values, got {float(arr[i, j])!r} at [{i}, {j}]"
-        )
-    var = np.diag(arr).copy()
-    if np.any(var < 0):
-        i = int(np.flatnonzero(var < 0)[0])
-        raise ValueError(
-            f"{name} must have variances >= 0 on its diagonal, got {float(var[i])!r} at [{i}, {i}]"
-        )
-    # symmetric up to rounding, judged against sqrt(P_ii P_jj) (entries span ~40 decades)
-    s = np.sqrt(var)
-    ref = np.outer(s, s)
-    asym = np.abs(arr - arr.T)
-    if np.any(asym > 1e-12 * ref):
-        i, j = np.unravel_index(np.argmax(asym - 1e-12 * ref), arr.shape)
-        raise ValueError(
-            f"{name} must be symmetric, got {name}[{i}, {j}] = {float(arr[i, j])!r} "
-            f"!= {name}[{j}, {i}] = {float(arr[j, i])!r}"
-        )
-    arr = 0.5 * (arr + arr.T)
-    # PSD test on the correlation matrix D^-1 P D^-1 (well scaled); a zero variance with a
-    # non-zero covariance in its row shows up as a negative eigenvalue
-    d = np.where(s > 0, s, 1.0)
-    lam = float(np.linalg.eigvalsh(arr / np.outer(d, d)).min())
-    if lam < -1e-9:
-        raise ValueError(
-            f"{name} must be positive semi-definite, got a correlation matrix with "
-            f"eigenvalue {lam:.3g} < 0"
-        )
-    arr.setflags(write=False)
-    return arr
-
-
-def _stationary_prior(F: np.ndarray, Q: np.ndarray, R: float, tol: float) -> np.ndarray:
-    """Stationary prior covariance of the filter with ``H = e0``, by doubling.
-
-    Solves ``P = F P F' - F P H' (H P H' + R)^-1 H P F' + Q``, the control-form DARE
-    ``X = A' X (I + G X)^-1 A + Q`` with ``A = F'``, ``G = H' R^-1 H``, by the iteration
-    ``A+ = A W^-1 A``, ``G+ = G + A W^-1 G A'``, ``X+ = X + A' X W^-1 A``, ``W = I + G X``
-    (Chu, Fan and Lin 2005); ``X`` converges quadratically to ``P``.
-    """
-    n = F.shape[0]
-    eye = np.eye(n)
-    A = F.T.copy()
-    G = np.zeros((n, n))
-    G[0, 0] = 1.0 / R
-    X = Q.copy()
-    change = np.inf
-    for _ in range(_MAX_DOUBLINGS):
-        W = eye + G @ X
-        WiA = np.linalg.solve(W, A)
-        X_new = X + A.T @ X @ WiA
-        G = G + A @ np.linalg.solve(W, G) @ A.T
-        A = A @ WiA
-        X_new = 0.5 * (X_new + X_new.T)
-        G = 0.5 * (G + G.T)
-        if not np.all(np.isfinite(X_new)):
-            break
-        sd = np.sqrt(np.abs(np.diag(X_new)))
-        sd = np.where(sd > 0, sd, 1.0)
-        change = float(np.max(np.abs(X_new - X) / np.outer(sd, sd)))
-        X = X_new
-        if change <= tol:
-            return X
-    raise ValueError(
-        "Q and R admit no stationary Kalman gain: the Riccati doubling did not converge "
-        f"(last relative change {change:.3g} after {_MAX_DOUBLINGS} doublings)"
-    )
 
 
 @dataclass(frozen=True, eq=False)
-class KalmanFrictionObserver:
+class KalmanFrictionObserver(Compensator):
     """Kalman-filter friction observer; its friction estimate is fed forward.
 
     State ``[x, v, F, dF/dt]`` (m, m/s, N, N/s), input the motor current ``i`` (A),
@@ -219,6 +69,8 @@ class KalmanFrictionObserver:
     ----------
     F, B, H : numpy.ndarray
         Transition matrix, input vector and measurement row.
+    kind : str
+        ``"kalman"``, its name in the compensator registry.
 
     References
     ----------
@@ -235,6 +87,9 @@ class KalmanFrictionObserver:
     >>> bool(np.isclose(obs.B[0], 5.0 * 1.6e-4**2 / (2 * 10.0), rtol=1e-14, atol=0.0))
     True
     """
+
+    code: ClassVar[int] = _kernels.KALMAN
+    kind: ClassVar[str] = "kalman"
 
     mass: float
     force_constant: float
@@ -253,7 +108,7 @@ class KalmanFrictionObserver:
         set_(self, "mass", check.positive("mass", self.mass, "kg"))
         set_(self, "force_constant", check.positive("force_constant", self.force_constant, "N/A"))
         set_(self, "period", check.positive("period", self.period, "s"))
-        set_(self, "Q", _as_cov("Q", self.Q, 4))
+        set_(self, "Q", as_covariance("Q", self.Q, 4))
         set_(self, "R", check.positive("R", self.R, "m^2"))
         # a copy: freezing the caller's array in place would be a side effect
         x0 = np.zeros(4) if self.x0 is None else check.array_1d("x0", self.x0).copy()
@@ -261,7 +116,7 @@ class KalmanFrictionObserver:
             raise ValueError(f"x0 must hold 4 values [x, v, F, dF/dt], got {x0.size}")
         x0.setflags(write=False)
         set_(self, "x0", x0)
-        set_(self, "P0", self.Q if self.P0 is None else _as_cov("P0", self.P0, 4))
+        set_(self, "P0", self.Q if self.P0 is None else as_covariance("P0", self.P0, 4))
         schedule = ConstantR() if self.r_schedule is None else self.r_schedule
         if not isinstance(schedule, ConstantR | VelocityScaledR):
             raise ValueError(
@@ -308,6 +163,22 @@ class KalmanFrictionObserver:
             r_schedule=VelocityScaledR.paper() if adaptive else ConstantR(),
         )
 
+    @classmethod
+    def for_stage(cls, stage: Stage) -> KalmanFrictionObserver:
+        """The paper's tuning with a constant R for the nominal ``stage`` (:meth:`paper`).
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            ``KalmanFrictionObserver.paper(stage)``.
+        """
+        return cls.paper(stage)
+
     # -- scaled filter --------------------------------------------------------------
     @property
     def scale(self) -> np.ndarray:
@@ -336,6 +207,35 @@ class KalmanFrictionObserver:
             r,
             d,
         )
+
+    def pack(self, initial_position: float = 0.0) -> tuple[int, np.ndarray, np.ndarray]:
+        """Kernel code, flat parameters and flat initial state for the closed loop.
+
+        The layout is that of :func:`nanostage.compensators._kernels.kalman.kalman_step`:
+        the scaled ``F, B, Q``, the scaling ``d``, the nominal ``k_A`` and the R schedule;
+        the scaled ``x0`` (its position shifted by ``initial_position``), ``P0``, a work
+        array and the schedule's state.
+
+        Parameters
+        ----------
+        initial_position : float
+            Position (m) at the start of the run, added to ``x0[0]``.
+
+        Returns
+        -------
+        code : int
+            ``_kernels.KALMAN``.
+        params, state : numpy.ndarray
+            Contiguous float64 arrays.
+        """
+        Fs, Bs, Qs, r, d = self.packed()
+        x0, P0 = self.init()
+        x0[0] += check.finite("initial_position", initial_position, "m")
+        params = np.concatenate((Fs.ravel(), Bs, Qs.ravel(), d, [self.force_constant], r))
+        state = np.concatenate(
+            (x0 / d, (P0 / np.outer(d, d)).ravel(), np.zeros(16), self.r_schedule.initial_state())
+        )
+        return self.code, params, state
 
     def init(self) -> tuple[np.ndarray, np.ndarray]:
         """Initial ``(x, P)`` in SI units.
@@ -374,7 +274,19 @@ class KalmanFrictionObserver:
         x = np.asarray(state[0], dtype=np.float64) / d
         P = np.asarray(state[1], dtype=np.float64) / np.outer(d, d)
         tmp = np.empty((4, 4))
-        y = _kernels.kf_step(Fs, Bs, Qs, r, d, x, P, float(current), float(position) / d[0], tmp)
+        y = _kk.kf_step(
+            Fs,
+            Bs,
+            Qs,
+            r,
+            self.r_schedule.initial_state(),
+            d,
+            x,
+            P,
+            float(current),
+            float(position) / d[0],
+            tmp,
+        )
         return (x * d, P * np.outer(d, d)), float(y * d[0])
 
     def run(
@@ -412,7 +324,9 @@ class KalmanFrictionObserver:
         u_prev = np.concatenate(([0.0], u[:-1]))
         out = np.empty((z.size, 4))
         innov = np.empty(z.size)
-        _kernels.run_filter(Fs, Bs, Qs, r, d, x, P, u_prev, z / d[0], out, innov)
+        _kk.run_filter(
+            Fs, Bs, Qs, r, self.r_schedule.initial_state(), d, x, P, u_prev, z / d[0], out, innov
+        )
         out *= d
         innov *= d[0]
         return (out, innov) if return_innovation else out
@@ -459,13 +373,11 @@ class KalmanFrictionObserver:
         Fs, _, Qs, _, d = self.packed()
         Rs = (self.R if R is None else check.positive("R", R, "m^2")) / d[0] ** 2
         tol = check.in_range("tol", tol, 0.0, 1e-3, low_open=True)
-        P = _stationary_prior(Fs, Qs, Rs, tol)
+        P = stationary_prior(Fs, Qs, Rs, tol)
         # second pass in coordinates where the stationary P has a unit diagonal
         s = np.sqrt(np.diag(P))
         s = np.where(s > 0, s, 1.0)
-        P = _stationary_prior(
-            Fs * s[None, :] / s[:, None], Qs / np.outer(s, s), Rs / s[0] ** 2, tol
-        )
+        P = stationary_prior(Fs * s[None, :] / s[:, None], Qs / np.outer(s, s), Rs / s[0] ** 2, tol)
         P = P * np.outer(s, s)
         K = P[:, 0] / (P[0, 0] + Rs)
         return K * d / d[0]

@@ -10,13 +10,27 @@ from .. import _validate as check
 from ._kernels import kalman as _kernels
 
 
+class RSchedule:
+    """Base of the R laws: a law keeps its own state array in the compiled filter."""
+
+    def initial_state(self) -> np.ndarray:
+        """The law's state at the start of a run (empty: the laws here keep none).
+
+        Returns
+        -------
+        numpy.ndarray
+            Float64 state in the kernel's layout.
+        """
+        return np.zeros(0)
+
+
 @dataclass(frozen=True)
-class ConstantR:
+class ConstantR(RSchedule):
     """``R_k = R`` at every step (the paper's first variant)."""
 
 
 @dataclass(frozen=True)
-class VelocityScaledR:
+class VelocityScaledR(RSchedule):
     """``R`` scaled up with the estimated speed (the paper's adaptive variant).
 
     ``R_k = R min(1 + (|v_pred| / reference_velocity)**exponent, max_factor)``

@@ -41,7 +41,7 @@ _PIVOT_FLOOR = 1e-13
 
 # -- compiled kernels ------------------------------------------------------------------
 @njit(cache=True)
-def forward_pass(Fm, Bm, Qm, r, d, x, P, u_prev, z, xf, Pf, innov, s_innov):
+def forward_pass(Fm, Bm, Qm, r, rs, d, x, P, u_prev, z, xf, Pf, innov, s_innov):
     """The observer's filter over a log (scaled units), storing every posterior.
 
     For each ``k``: predict with ``u_prev[k]``, update with ``z[k]`` (``kf_step``);
@@ -60,8 +60,8 @@ def forward_pass(Fm, Bm, Qm, r, d, x, P, u_prev, z, xf, Pf, innov, s_innov):
         v_pred = Bm[V] * u_prev[k]
         for j in range(NX):
             v_pred += Fm[V, j] * x[j]
-        s_innov[k] = p00 + measurement_variance(r, v_pred * d[V])
-        innov[k] = kf_step(Fm, Bm, Qm, r, d, x, P, u_prev[k], z[k], tmp)
+        s_innov[k] = p00 + measurement_variance(r, rs, v_pred * d[V])
+        innov[k] = kf_step(Fm, Bm, Qm, r, rs, d, x, P, u_prev[k], z[k], tmp)
         for i in range(NX):
             xf[k, i] = x[i]
             for j in range(NX):
@@ -249,7 +249,8 @@ def _run(observer, current, position, smooth):
     Pf = np.empty((n, NX, NX))
     innov = np.empty(n)
     s_innov = np.empty(n)
-    forward_pass(Fs, Bs, Qs, r, d, x, P, u_prev, z / d[0], xf, Pf, innov, s_innov)
+    rs = observer.r_schedule.initial_state()
+    forward_pass(Fs, Bs, Qs, r, rs, d, x, P, u_prev, z / d[0], xf, Pf, innov, s_innov)
     if smooth:
         xs = np.empty_like(xf)
         Ps = np.empty_like(Pf)

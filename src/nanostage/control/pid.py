@@ -47,6 +47,10 @@ class PID:
         ``alpha`` of ``g(e)``, >= 0 (0: linear).
     nonlinear_width : float
         ``e0`` of ``g(e)`` (m), > 0.
+    output_limit : float
+        Limit of the command (A), > 0 (``inf``: none): the output is clipped to it and the
+        integral frozen beyond it (anti-windup). :meth:`for_stage` sets it to the nominal
+        stage's current limit.
 
     References
     ----------
@@ -67,6 +71,7 @@ class PID:
     derivative_cutoff_hz: float
     nonlinear_gain: float = 0.0
     nonlinear_width: float = 1e-6
+    output_limit: float = math.inf
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -80,6 +85,10 @@ class PID:
         )
         set_(self, "nonlinear_gain", check.in_range("nonlinear_gain", self.nonlinear_gain, 0, 1e3))
         set_(self, "nonlinear_width", check.positive("nonlinear_width", self.nonlinear_width, "m"))
+        limit = self.output_limit
+        if not (isinstance(limit, float | int) and limit == math.inf):
+            limit = check.positive("output_limit", limit, "A")
+        set_(self, "output_limit", float(limit))
 
     def pack(self, period: float) -> np.ndarray:
         """Parameters for the compiled step at control period ``period`` (s).
@@ -127,6 +136,9 @@ class PID:
         **kwargs: float,
     ) -> PID:
         """Tune the PID for the stage's mass plant: crossover and phase margin as asked.
+
+        ``stage`` is the nominal model the controller is designed on (on a real machine,
+        the identified or data-sheet values), not the simulated plant.
 
         Loop model: ``L(s) = C(s) k_A / (m s^2) e^{-s tau_d}`` with ``tau_d`` the
         measurement delay plus half a control period (the zero-order hold). The rule
@@ -210,6 +222,7 @@ class PID:
             ki=kp * wc / beta,
             kd=kp * a / wc,
             derivative_cutoff_hz=a * fc,
+            output_limit=stage.current_limit,
             **kwargs,
         )
 

@@ -17,12 +17,13 @@ model              regime                                  source
 
 from ._base import FrictionModel
 from ._curve import stribeck_curve
+from .coulomb import Coulomb
 from .dahl import Dahl
 from .elastoplastic import ElastoPlastic
 from .gms import GMS
 from .lugre import LuGre
 from .response import MassResponse, mass_response, response
-from .stribeck import Coulomb, Stribeck
+from .stribeck import Stribeck
 
 __all__ = [
     "GMS",

@@ -17,10 +17,26 @@ class FrictionModel(ABC):
 
     A model exposes what the compiled loops need: ``code`` (which kernel steps it),
     ``pack()`` (its parameters as one float64 array, SI units) and ``n_states`` (the
-    length of its internal state vector, zero at rest).
+    length of its internal state vector, zero at rest). Defining a subclass with a
+    ``code`` registers it under its class name (:meth:`registered`), the name TOML files
+    use.
     """
 
     code: ClassVar[int]
+    _registry: ClassVar[dict[str, type[FrictionModel]]] = {}
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if "code" not in cls.__dict__:  # an intermediate base, not a model
+            return
+        from . import _kernels  # the kernel package imports no model module
+
+        if cls.code not in _kernels.CODES:
+            raise TypeError(
+                f"{cls.__name__}.code must be one of the kernel codes {_kernels.CODES}, "
+                f"got {cls.code!r}"
+            )
+        FrictionModel._registry[cls.__name__] = cls
 
     @property
     @abstractmethod
@@ -45,6 +61,17 @@ class FrictionModel(ABC):
         numpy.ndarray
             Friction force (N), same shape as ``velocity``.
         """
+
+    @staticmethod
+    def registered() -> dict[str, type[FrictionModel]]:
+        """The model classes by name, in the order they were defined.
+
+        Returns
+        -------
+        dict
+            ``{class name: class}``; defining a subclass with a ``code`` registers it.
+        """
+        return dict(FrictionModel._registry)
 
     def initial_state(self) -> np.ndarray:
         """State at rest with no pre-sliding deflection (all zeros)."""

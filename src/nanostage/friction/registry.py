@@ -6,20 +6,6 @@ import dataclasses
 from typing import Any
 
 from ._base import FrictionModel
-from .dahl import Dahl
-from .elastoplastic import ElastoPlastic
-from .gms import GMS
-from .lugre import LuGre
-from .stribeck import Coulomb, Stribeck
-
-MODELS: dict[str, type[FrictionModel]] = {
-    "Coulomb": Coulomb,
-    "Stribeck": Stribeck,
-    "Dahl": Dahl,
-    "LuGre": LuGre,
-    "ElastoPlastic": ElastoPlastic,
-    "GMS": GMS,
-}
 
 
 def to_dict(model: FrictionModel) -> dict[str, Any]:
@@ -71,9 +57,10 @@ def from_dict(data: dict[str, Any], where: str = "friction") -> FrictionModel:
         raise ValueError(f"[{where}] must be a table, got {type(data).__name__}")
     data = dict(data)
     name = data.pop("model", None)
-    if name not in MODELS:
-        raise ValueError(f"[{where}] model must be one of {', '.join(MODELS)}, got {name!r}")
-    cls = MODELS[name]
+    models = FrictionModel.registered()
+    if not isinstance(name, str) or name not in models:
+        raise ValueError(f"[{where}] model must be one of {', '.join(models)}, got {name!r}")
+    cls = models[name]
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = sorted(set(data) - set(fields))
     if unknown:

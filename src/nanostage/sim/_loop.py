@@ -1,8 +1,12 @@
 """The compiled multirate closed loop: plant and sensor at the sensor rate (with
-substeps), PID and friction observer at the control rate.
+substeps), PID and friction compensator at the control rate.
 
 One pass per control period, data flowing one way:
-sensor sample -> observer predict(u_prev)/update(z) -> PID + F_hat/k_A -> DAC -> plant.
+sensor sample -> compensator(u_prev, z) -> PID + F_hat / k_A,nominal -> DAC -> plant.
+
+The controller side (PID, compensator, feedforward) reads only its own packed
+parameters, built from the nominal stage; the plant side (``sp``, the friction model)
+reads only the simulated plant's.
 """
 
 from __future__ import annotations
@@ -12,7 +16,8 @@ import math
 import numpy as np
 from numba import njit
 
-from ..compensators._kernels.kalman import FR, kf_step
+from ..compensators._kernels import N_OUT, OUT_FHAT, OUT_INNOV
+from ..compensators._kernels import step as compensator_step
 from ..control._kernels import pid_step
 from ..friction._kernels import step as friction_step
 from ..stage import (
@@ -48,13 +53,14 @@ def quantize(value, step):
 
 
 @njit(cache=True)
-def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
+def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
     """Run the loop over ``ref`` (one reference sample per control period).
 
-    ``sp`` is ``Stage.pack()``; ``friction = (code, params, state)``; ``pid = (params,
-    state)``; ``observer = (enabled, F, B, Q, r, d, x, P)`` in scaled units (see
-    :mod:`nanostage.compensators._kernels.kalman`); ``rng`` a ``numpy.random.Generator``;
-    ``limits = (runaway, sat_limit)``.
+    Plant side: ``sp`` is the plant's ``Stage.pack()``, ``friction = (code, params,
+    state)`` its friction model. Controller side: ``pid = (params, state, output_limit)``
+    and ``compensator = (code, params, state)`` (see
+    :mod:`nanostage.compensators._kernels`), both from the nominal stage. ``rng`` a
+    ``numpy.random.Generator``; ``limits = (runaway, sat_limit)``.
 
     Noise: for each sensor sample, one standard-normal draw for the force noise (held
     over the sample), then one for the sensor noise; a source whose standard deviation
@@ -65,8 +71,8 @@ def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
     goes on).
     """
     fcode, fp, fs = friction
-    pp, ps = pid
-    use_obs, oF, oB, oQ, r, d, ox, oP = observer
+    pp, ps, u_max = pid
+    ccode, cp, cs = compensator
     runaway, sat_limit = limits
     m = sp[MASS]
     ka = sp[KA]
@@ -94,7 +100,7 @@ def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
     for j in range(delay + 1):
         buf[j] = y0
     head = 0
-    tmp = np.empty((4, 4))
+    cout = np.zeros(N_OUT)
     u = 0.0
     status = OK
     sat_run = 0
@@ -104,13 +110,10 @@ def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
         # the controller reads the sample taken delay samples ago
         oldest = head + 1 if head < delay else 0
         y = buf[oldest]
-        f_hat = 0.0
-        innov = 0.0
-        if use_obs:
-            innov = kf_step(oF, oB, oQ, r, d, ox, oP, u, y / d[0], tmp) * d[0]
-            f_hat = ox[FR] * d[FR]
+        # the compensator's feedforward F_hat / k_A, with its own nominal k_A
+        u_ff = compensator_step(ccode, cp, cs, u, y, cout)
         e = ref[k] - y
-        u_cmd = pid_step(pp, ps, e, f_hat / ka, i_max)
+        u_cmd = pid_step(pp, ps, e, u_ff, u_max)
         # DAC: quantised, within the current range
         u = min(max(quantize(u_cmd, lsb), -i_max), i_max)
         if abs(u_cmd) >= i_max:
@@ -126,8 +129,8 @@ def closed_loop(sp, friction, pid, observer, ref, rng, limits, trace):
         trace[k, T_V] = v
         trace[k, T_U] = u
         trace[k, T_F] = f
-        trace[k, T_FHAT] = f_hat
-        trace[k, T_INNOV] = innov
+        trace[k, T_FHAT] = cout[OUT_FHAT]
+        trace[k, T_INNOV] = cout[OUT_INNOV]
         # plant over one control period
         for _ in range(ratio):
             f_base = ka * (u + offset)

@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from .. import _validate as check
-from ..compensators import KalmanFrictionObserver
+from ..compensators import Compensator
+from ..compensators import _kernels as compensator_kernels
+from ..compensators._base import pack_none
 from ..control import PID, pid_init
+from ..friction import _kernels as friction_kernels
 from ..stage import Stage
 from ..trajectory import Trajectory
 from . import _loop
@@ -48,33 +51,39 @@ def reference_at_control_rate(reference: Trajectory, control_rate: float) -> np.
 
 
 def simulate(
-    stage: Stage,
+    plant: Stage,
     reference: Trajectory,
     controller: PID,
-    observer: KalmanFrictionObserver | None = None,
+    compensator: Compensator | None = None,
     seed: int = 0,
 ) -> SimulationResult:
-    """Simulate the stage tracking ``reference`` under PID control, optionally with the
-    Kalman friction observer fed forward.
+    """Simulate the plant tracking ``reference`` under PID control, optionally with a
+    friction compensator fed forward.
 
-    Compiled and multirate: the plant (friction model included) is integrated at
-    ``stage.sensor_rate * stage.substeps``; the interferometer samples at
-    ``stage.sensor_rate`` (noise, resolution, delay); the observer and PID run at
-    ``stage.control_rate`` on the latest sample, and the DAC-quantised command is held
-    over the control period. The observer predicts with the previous command and updates
-    with the sample; the command is ``PID(e) + F_hat / k_A``. The run is deterministic for
-    a given ``seed``. A diverging run stops cleanly with ``stable = False``.
+    The plant is not the model: ``controller`` and ``compensator`` are built from a
+    nominal stage (``PID.for_stage(nominal)``, ``KalmanFrictionObserver.paper(nominal)``)
+    and the loop's controller side reads only their parameters, never ``plant``'s, as on
+    a real machine. Compiled and multirate: the plant (friction model included) is
+    integrated at ``plant.sensor_rate * plant.substeps``; the interferometer samples at
+    ``plant.sensor_rate`` (noise, resolution, delay); the compensator and PID run at
+    ``plant.control_rate`` on the latest sample, and the DAC-quantised command is held
+    over the control period. The compensator predicts with the previous command and
+    updates with the sample; the command is ``PID(e) + F_hat / k_A``, ``k_A`` the
+    compensator's own nominal force constant. The run is deterministic for a given
+    ``seed``. A diverging run stops cleanly with ``stable = False``.
 
     Parameters
     ----------
-    stage : Stage
-        The plant.
+    plant : Stage
+        The simulated plant (its true parameters).
     reference : Trajectory
         Reference position; sampled at the control instants.
     controller : PID
-        The feedback controller.
-    observer : KalmanFrictionObserver, optional
-        Friction observer; its period must be the stage's control period.
+        The feedback controller, designed on the nominal stage.
+    compensator : Compensator, optional
+        Friction compensator built from the nominal stage (e.g.
+        :class:`~nanostage.compensators.KalmanFrictionObserver`); its period must be the
+        plant's control period.
     seed : int
         Seed of the noise sources, 0 to 2**32 - 1.
 
@@ -92,49 +101,52 @@ def simulate(
     >>> result.stable
     True
     """
-    if not isinstance(stage, Stage):
-        raise ValueError(f"stage must be a nanostage.Stage, got {type(stage).__name__}")
+    if not isinstance(plant, Stage):
+        raise ValueError(f"plant must be a nanostage.Stage, got {type(plant).__name__}")
     if not isinstance(reference, Trajectory):
         raise ValueError(
             f"reference must be a nanostage.Trajectory, got {type(reference).__name__}"
         )
     if not isinstance(controller, PID):
         raise ValueError(f"controller must be a nanostage.PID, got {type(controller).__name__}")
-    if observer is not None:
-        if not isinstance(observer, KalmanFrictionObserver):
+    if compensator is not None:
+        if not isinstance(compensator, Compensator):
             raise ValueError(
-                f"observer must be a KalmanFrictionObserver or None, got {type(observer).__name__}"
+                "compensator must be a nanostage.compensators.Compensator or None, "
+                f"got {type(compensator).__name__}"
             )
-        if abs(observer.period - stage.control_period) > 1e-12 * stage.control_period:
+        if abs(compensator.period - plant.control_period) > 1e-12 * plant.control_period:
             raise ValueError(
-                f"observer period must equal the stage's control period "
-                f"({stage.control_period!r} s), got {observer.period!r}"
+                f"compensator period must equal the plant's control period "
+                f"({plant.control_period!r} s), got {compensator.period!r}"
             )
+    friction = plant.friction
+    if friction.code not in friction_kernels.CODES:
+        raise ValueError(
+            f"friction model {type(friction).__name__} has kernel code {friction.code!r}, "
+            f"not one of {friction_kernels.CODES}"
+        )
     seed = check.integer("seed", seed, 0, 2**32 - 1)
 
-    ref = reference_at_control_rate(reference, stage.control_rate)
-    T = stage.control_period
-    friction = stage.friction
-    fs = friction.initial_state()
-    ps = pid_init()
-    if observer is not None:
-        oF, oB, oQ, r, d = observer.packed()
-        x0, P0 = observer.init()
-        x0[0] += ref[0]
-        ox = x0 / d
-        oP = P0 / np.outer(d, d)
+    ref = reference_at_control_rate(reference, plant.control_rate)
+    T = plant.control_period
+    if compensator is None:
+        packed = pack_none()
     else:
-        oF = oQ = oP = np.zeros((4, 4))
-        oB = ox = d = np.ones(4)
-        r = np.zeros(5)
+        packed = compensator.pack(float(ref[0]))
+        if packed[0] not in compensator_kernels.CODES:
+            raise ValueError(
+                f"compensator {type(compensator).__name__} packs kernel code {packed[0]!r}, "
+                f"not one of {compensator_kernels.CODES}"
+            )
     runaway = max(RUNAWAY_MIN, RUNAWAY_FACTOR * float(np.ptp(ref)))
     sat_limit = max(1, round(SATURATION_TIME / T))
     trace = np.zeros((ref.size, _loop.N_TRACE))
     status, n_done, n_sat = _loop.closed_loop(
-        stage.pack(),
-        (friction.code, friction.pack(), fs),
-        (controller.pack(T), ps),
-        (observer is not None, oF, oB, oQ, r, d, ox, oP),
+        plant.pack(),
+        (friction.code, friction.pack(), friction.initial_state()),
+        (controller.pack(T), pid_init(), controller.output_limit),
+        packed,
         ref,
         np.random.default_rng(seed),
         (runaway, sat_limit),
@@ -161,5 +173,5 @@ def simulate(
         stable=status == _loop.OK,
         reason=reason,
         saturated_fraction=n_sat / max(n_done, 1),
-        metadata={"seed": seed, "observer": "none" if observer is None else "kalman"},
+        metadata={"seed": seed, "observer": "none" if compensator is None else compensator.kind},
     )

@@ -6,10 +6,17 @@ transform, and the scaling keeps float64 far from its range limits where SI cova
 span 1e-18 m^2 to 1e17 N^2. It does not equalise the covariances (their conditioning is
 what the Joseph form is for). Measurement ``H = [1, 0, 0, 0]`` in scaled units.
 
-Packed R schedule ``r = [kind, R, v_ref, exponent, max_factor]`` (R in scaled units):
-``kind = 0`` constant; ``kind = 1`` velocity-scaled,
+Packed R schedule ``r = [kind, R, v_ref, exponent, max_factor]`` (R in scaled units)
+with a state array ``rs`` of its own (empty for the laws below, which keep no state; a
+law that learns from the innovations keeps its memory there, and the filter's signature
+does not change): ``kind = 0`` constant; ``kind = 1`` velocity-scaled,
 ``R_k = R min(1 + (|v_pred| / v_ref)**exponent, max_factor)``, ``v_pred`` the predicted
 velocity in SI (``x_pred[1] * d[1]``).
+
+As a compensator of the closed loop (:func:`kalman_step`) the filter takes one flat
+parameter array ``p`` (``P_*`` offsets: ``F``, ``B``, ``Q`` scaled, the scaling ``d``, the
+nominal ``k_A`` and the R schedule) and one flat state array ``s`` (``S_*`` offsets: the
+scaled estimate, its covariance, a work array and the schedule's state).
 """
 
 from __future__ import annotations
@@ -20,11 +27,18 @@ NX = 4
 X, V, FR, DF = range(4)
 R_KIND, R_BASE, R_VREF, R_EXP, R_MAX = range(5)
 CONSTANT, VELOCITY_SCALED = 0, 1
+N_SCHEDULE = 5
+# flat compensator layout: parameters ...
+P_F, P_B, P_Q, P_D, P_KA, P_R = 0, 16, 20, 36, 40, 41
+N_PARAMS = P_R + N_SCHEDULE
+# ... and state (the schedule's state from S_R to the end)
+S_X, S_P, S_TMP, S_R = 0, 4, 20, 36
 
 
 @njit(cache=True)
-def measurement_variance(r, v_pred):
-    """Measurement variance of this step from the R schedule and the predicted velocity."""
+def measurement_variance(r, rs, v_pred):
+    """Measurement variance of this step from the R schedule (parameters ``r``, state
+    ``rs``) and the predicted velocity."""
     if r[R_KIND] == VELOCITY_SCALED:
         factor = 1.0 + (abs(v_pred) / r[R_VREF]) ** r[R_EXP]
         return r[R_BASE] * min(factor, r[R_MAX])
@@ -32,7 +46,7 @@ def measurement_variance(r, v_pred):
 
 
 @njit(cache=True)
-def kf_step(Fm, Bm, Qm, r, d, x, P, u, z, tmp):
+def kf_step(Fm, Bm, Qm, r, rs, d, x, P, u, z, tmp):
     """One predict(u) + update(z) of the scaled filter, in place on ``x`` and ``P``.
 
     ``F`` is upper triangular (the ZOH transition of a chain of integrators), which the
@@ -60,7 +74,7 @@ def kf_step(Fm, Bm, Qm, r, d, x, P, u, z, tmp):
                 acc += tmp[i, k] * Fm[j, k]
             P[i, j] = acc
             P[j, i] = acc
-    Rk = measurement_variance(r, x[V] * d[V])
+    Rk = measurement_variance(r, rs, x[V] * d[V])
     # innovation y = z - H x, S = H P H' + R, K = P H' / S
     y = z - x[0]
     S = P[0, 0] + Rk
@@ -89,7 +103,7 @@ def kf_step(Fm, Bm, Qm, r, d, x, P, u, z, tmp):
 
 
 @njit(cache=True)
-def run_filter(Fm, Bm, Qm, r, d, x, P, current, position, out, innovation):
+def run_filter(Fm, Bm, Qm, r, rs, d, x, P, current, position, out, innovation):
     """Filter a logged sequence: for each k, predict with ``current[k-1]``, update with
     ``position[k]`` (both scaled); posterior states into ``out[k]``.
 
@@ -98,6 +112,26 @@ def run_filter(Fm, Bm, Qm, r, d, x, P, current, position, out, innovation):
     """
     tmp = P.copy()
     for k in range(position.size):
-        innovation[k] = kf_step(Fm, Bm, Qm, r, d, x, P, current[k], position[k], tmp)
+        innovation[k] = kf_step(Fm, Bm, Qm, r, rs, d, x, P, current[k], position[k], tmp)
         for i in range(NX):
             out[k, i] = x[i]
+
+
+@njit(cache=True, inline="always")
+def kalman_step(p, s, u, y, out):
+    """The filter as a compensator: predict(``u``), update(``y``, m) on the flat layout.
+
+    Writes ``out[0] = F_hat`` (N) and ``out[1]`` the innovation (m); returns the
+    feedforward current ``F_hat / k_A`` with the filter's own nominal ``k_A``.
+    """
+    Fm = p[P_F:P_B].reshape((NX, NX))
+    Qm = p[P_Q:P_D].reshape((NX, NX))
+    d = p[P_D:P_KA]
+    x = s[S_X:S_P]
+    P = s[S_P:S_TMP].reshape((NX, NX))
+    tmp = s[S_TMP:S_R].reshape((NX, NX))
+    innov = kf_step(Fm, p[P_B:P_Q], Qm, p[P_R:N_PARAMS], s[S_R:], d, x, P, u, y / d[0], tmp)
+    f_hat = x[FR] * d[FR]
+    out[0] = f_hat
+    out[1] = innov * d[0]
+    return f_hat / p[P_KA]

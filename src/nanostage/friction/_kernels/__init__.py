@@ -8,6 +8,8 @@ loop and the offline responses share.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from .dahl import step_dahl
@@ -17,6 +19,7 @@ from .lugre import step_lugre
 from .static import step_static
 
 STATIC, DAHL, LUGRE, ELASTOPLASTIC, GMS = range(5)
+CODES = (STATIC, DAHL, LUGRE, ELASTOPLASTIC, GMS)
 
 
 @njit(cache=True, inline="always")
@@ -25,6 +28,7 @@ def step(code, p, s, v, f_hold, dt):
 
     ``f_hold`` is the friction force that would bring the slider to rest at the end of
     the step, used by the static models' stick logic; NaN for a prescribed velocity.
+    An unknown code gives NaN (the public wrappers refuse such a code before a run).
     """
     if code == STATIC:
         return step_static(p, s, v, f_hold, dt)
@@ -34,7 +38,9 @@ def step(code, p, s, v, f_hold, dt):
         return step_dahl(p, s, v, dt)
     if code == ELASTOPLASTIC:
         return step_elastoplastic(p, s, v, dt)
-    return step_gms(p, s, v, dt)
+    if code == GMS:
+        return step_gms(p, s, v, dt)
+    return math.nan
 
 
 @njit(cache=True)
