@@ -168,7 +168,7 @@ def test_bad_arguments_name_the_argument():
         simulate(stage, np.zeros(3), pid)
     with pytest.raises(ValueError, match="controller must be"):
         simulate(stage, ref, None)
-    with pytest.raises(ValueError, match="observer period"):
+    with pytest.raises(ValueError, match="compensator period"):
         other = KalmanFrictionObserver.paper(stage.replace(control_rate=5000.0))
         simulate(stage, ref, pid, other)
     with pytest.raises(ValueError, match="seed"):

@@ -62,7 +62,8 @@ def _sliding_step_matrix(stage, pid, observer, slope, r_factor) -> np.ndarray:
         e = -y
         deriv = ((2 * tau - T) * deriv + 2 * kd * (e - e_prev)) / (2 * tau + T)
         integ = integ + ki * T * e
-        u = kp * e + integ + deriv + f_hat / kA
+        # the feedforward divides by the observer's own (nominal) k_A
+        u = kp * e + integ + deriv + (f_hat / observer.force_constant if use_obs else 0.0)
         for _ in range(ns):
             xp = Phi @ xp + Gam * u
             buf = np.concatenate(([xp[0]], buf[:-1]))
