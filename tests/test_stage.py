@@ -65,7 +65,7 @@ def test_partial_toml_takes_the_defaults(tmp_path):
     [
         ("mas = 4.5\n", r"unknown key\(s\) mas"),
         ('mass = "heavy"\n', r"mass must be a finite number kg, got 'heavy'"),
-        ("mass = -1.0\n", r"mass must be > 0 kg, got -1.0"),
+        ("mass = -1.0\n", r"mass must be in \[1e-06, 1e\+06\] kg, got -1.0"),
         ("dac_bits = 40\n", r"dac_bits must be an integer in \[0, 32\]"),
         ("control_rate = 7000.0\n", r"control_rate must divide sensor_rate"),
         ("mass = true\n", r"mass must be a finite number"),
@@ -91,9 +91,9 @@ def test_missing_file_is_a_value_error(tmp_path):
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("mass", 0.0, "mass must be > 0"),
+        ("mass", 0.0, r"mass must be in \[1e-06, 1e\+06\] kg"),
         ("force_constant", math.nan, "force_constant must be a finite number"),
-        ("current_limit", -2.0, "current_limit must be > 0"),
+        ("current_limit", -2.0, r"current_limit must be in \(0, 10000\] A"),
         ("sensor_noise", -1e-9, r"sensor_noise must be in \[0, 0.001\]"),
         ("measurement_delay", 1.5, "measurement_delay must be an integer"),
         ("substeps", 0, r"substeps must be an integer in \[1, 1000\]"),

@@ -7,6 +7,7 @@ and states the allowed range, e.g. ``coulomb_force must be > 0 N, got -1.0``.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -17,8 +18,12 @@ def _fmt_unit(unit: str) -> str:
 
 
 def finite(name: str, value: Any, unit: str = "") -> float:
-    """Return ``value`` as a float, refusing NaN, infinities and non-numbers."""
-    if isinstance(value, bool):
+    """Return ``value`` as a float, refusing NaN, infinities and non-numbers.
+
+    A number is a real Python or NumPy scalar: a string (``"0.2"``), a bool, an array or a
+    list is refused, however it would convert.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ValueError(f"{name} must be a finite number{_fmt_unit(unit)}, got {value!r}")
     try:
         x = float(value)

@@ -34,6 +34,9 @@ from .io.tomlfile import read_toml
     RIPPLE_PERIOD,
 ) = range(14)
 N_PACKED = 14
+#: allowed slider mass (kg) and force constant (N/A)
+MASS_RANGE = (1e-6, 1e6)
+FORCE_CONSTANT_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True)
@@ -52,13 +55,13 @@ class Stage:
     Parameters
     ----------
     mass : float
-        Slider mass (kg), > 0.
+        Slider mass (kg), in [1e-6, 1e6].
     force_constant : float
-        Motor force constant ``k_A`` (N/A), > 0.
+        Motor force constant ``k_A`` (N/A), in [1e-6, 1e6].
     friction : FrictionModel
         Friction of the guides (any model of :mod:`nanostage.friction`).
     current_limit : float
-        Amplifier current limit (A), > 0.
+        Amplifier current limit (A), in (0, 1e4].
     dac_bits : int
         DAC resolution over ``[-current_limit, current_limit]``, 1 to 32 (0 = ideal).
     sensor_resolution : float
@@ -108,13 +111,23 @@ class Stage:
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
-        set_(self, "mass", check.positive("mass", self.mass, "kg"))
-        set_(self, "force_constant", check.positive("force_constant", self.force_constant, "N/A"))
+        # physical ranges: a MEMS stage to a gantry; outside them the loop's numbers are
+        # meaningless (a 1e-300 kg slider makes every gain and every error underflow)
+        set_(self, "mass", check.in_range("mass", self.mass, MASS_RANGE[0], MASS_RANGE[1], "kg"))
+        set_(
+            self,
+            "force_constant",
+            check.in_range("force_constant", self.force_constant, *FORCE_CONSTANT_RANGE, "N/A"),
+        )
         if not isinstance(self.friction, FrictionModel):
             raise ValueError(
                 f"friction must be a nanostage.friction model, got {type(self.friction).__name__}"
             )
-        set_(self, "current_limit", check.positive("current_limit", self.current_limit, "A"))
+        set_(
+            self,
+            "current_limit",
+            check.in_range("current_limit", self.current_limit, 0.0, 1e4, "A", low_open=True),
+        )
         set_(self, "dac_bits", check.integer("dac_bits", self.dac_bits, 0, 32))
         set_(
             self,

@@ -59,14 +59,13 @@ class ObserverConfig:
     r_schedule: ConstantR | VelocityScaledR = field(default_factory=ConstantR)
 
     def __post_init__(self) -> None:
-        try:
-            q = tuple(float(v) for v in self.Q)
-        except (TypeError, ValueError):
-            raise ValueError(f"Q must be 4 non-negative variances, got {self.Q!r}") from None
-        if len(q) != 4:
-            raise ValueError(f"Q must be 4 non-negative variances, got {len(q)} values")
-        for name, value in zip(("Q[x]", "Q[v]", "Q[F]", "Q[dF/dt]"), q, strict=True):
-            check.nonnegative(name, value)
+        # a string is iterable too ("1234" would read as 1, 2, 3, 4): only a sequence
+        if isinstance(self.Q, str | bytes | dict) or not hasattr(self.Q, "__len__"):
+            raise ValueError(f"Q must be a list of 4 non-negative variances, got {self.Q!r}")
+        if len(self.Q) != 4:
+            raise ValueError(f"Q must be 4 non-negative variances, got {len(self.Q)} values")
+        names = ("Q[x]", "Q[v]", "Q[F]", "Q[dF/dt]")
+        q = tuple(check.nonnegative(n, v) for n, v in zip(names, self.Q, strict=True))
         object.__setattr__(self, "Q", q)
         object.__setattr__(self, "R", check.positive("R", self.R, "m^2"))
         if not isinstance(self.r_schedule, ConstantR | VelocityScaledR):

@@ -50,18 +50,26 @@ def stribeck_curve(
     )
 
 
-def check_stribeck(
-    coulomb_force: float, static_force: float, stribeck_velocity: float, exponent: float
-) -> None:
-    """Validate the four Stribeck-curve parameters (``Fc > 0``, ``Fs >= Fc``, ...)."""
-    check.positive("coulomb_force", coulomb_force, "N")
-    check.finite("static_force", static_force, "N")
-    if static_force < coulomb_force:
-        raise ValueError(
-            f"static_force must be >= coulomb_force ({coulomb_force!r} N), got {static_force!r}"
-        )
-    check.positive("stribeck_velocity", stribeck_velocity, "m/s")
-    check.in_range("stribeck_exponent", exponent, 0.0, 10.0, low_open=True)
+def check_stribeck(model: object) -> None:
+    """Validate the four Stribeck-curve fields of ``model`` (``Fc > 0``, ``Fs >= Fc``,
+    ``vs > 0``, ``0 < delta <= 10``) and store them as floats on the frozen instance."""
+    set_ = object.__setattr__
+    fc = check.positive("coulomb_force", model.coulomb_force, "N")
+    fs = check.finite("static_force", model.static_force, "N")
+    if fs < fc:
+        raise ValueError(f"static_force must be >= coulomb_force ({fc!r} N), got {fs!r}")
+    set_(model, "coulomb_force", fc)
+    set_(model, "static_force", fs)
+    set_(
+        model,
+        "stribeck_velocity",
+        check.positive("stribeck_velocity", model.stribeck_velocity, "m/s"),
+    )
+    set_(
+        model,
+        "stribeck_exponent",
+        check.in_range("stribeck_exponent", model.stribeck_exponent, 0.0, 10.0, low_open=True),
+    )
 
 
 class StribeckSliding:

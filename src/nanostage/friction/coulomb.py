@@ -49,9 +49,17 @@ class Coulomb(FrictionModel):
     code: ClassVar[int] = _kernels.STATIC
 
     def __post_init__(self) -> None:
-        check.positive("coulomb_force", self.coulomb_force, "N")
-        check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m")
-        check.nonnegative("stick_velocity", self.stick_velocity, "m/s")
+        object.__setattr__(
+            self, "coulomb_force", check.positive("coulomb_force", self.coulomb_force, "N")
+        )
+        object.__setattr__(
+            self,
+            "viscous_coefficient",
+            check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m"),
+        )
+        object.__setattr__(
+            self, "stick_velocity", check.nonnegative("stick_velocity", self.stick_velocity, "m/s")
+        )
 
     @property
     def n_states(self) -> int:

@@ -68,9 +68,15 @@ class Dahl(FrictionModel):
     code: ClassVar[int] = _kernels.DAHL
 
     def __post_init__(self) -> None:
-        check.positive("stiffness", self.stiffness, "N/m")
-        check.positive("coulomb_force", self.coulomb_force, "N")
-        check.in_range("exponent", self.exponent, 0.0, MAX_EXPONENT, low_open=True)
+        object.__setattr__(self, "stiffness", check.positive("stiffness", self.stiffness, "N/m"))
+        object.__setattr__(
+            self, "coulomb_force", check.positive("coulomb_force", self.coulomb_force, "N")
+        )
+        object.__setattr__(
+            self,
+            "exponent",
+            check.in_range("exponent", self.exponent, 0.0, MAX_EXPONENT, low_open=True),
+        )
 
     @property
     def n_states(self) -> int:

@@ -94,20 +94,28 @@ class ElastoPlastic(StribeckSliding, FrictionModel):
 
     def __post_init__(self) -> None:
         sigma0 = check.positive("bristle_stiffness", self.bristle_stiffness, "N/m")
-        check.nonnegative("bristle_damping", self.bristle_damping, "N s/m")
-        check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m")
-        check_stribeck(
-            self.coulomb_force, self.static_force, self.stribeck_velocity, self.stribeck_exponent
+        object.__setattr__(self, "bristle_stiffness", sigma0)
+        object.__setattr__(
+            self,
+            "bristle_damping",
+            check.nonnegative("bristle_damping", self.bristle_damping, "N s/m"),
         )
+        object.__setattr__(
+            self,
+            "viscous_coefficient",
+            check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m"),
+        )
+        check_stribeck(self)
         # z_ba < Fc/sigma0 <= g(v)/sigma0 = z_max for every v
-        check.in_range(
+        z_ba = check.in_range(
             "breakaway_displacement",
             self.breakaway_displacement,
             0.0,
-            float(self.coulomb_force) / sigma0,
+            self.coulomb_force / sigma0,
             "m",
             high_open=True,
         )
+        object.__setattr__(self, "breakaway_displacement", z_ba)
 
     @property
     def n_states(self) -> int:

@@ -153,11 +153,13 @@ class GMS(StribeckSliding, FrictionModel):
                     f"damping must have one entry per element (len(stiffnesses) = {len(k)}), "
                     f"got {len(d)}"
                 )
-        check_stribeck(
-            self.coulomb_force, self.static_force, self.stribeck_velocity, self.stribeck_exponent
-        )
+        check_stribeck(self)
         attraction = _check_attraction(self.attraction)
-        check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m")
+        object.__setattr__(
+            self,
+            "viscous_coefficient",
+            check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m"),
+        )
         # frozen: store the per-element fields as tuples of floats (hashable, immutable)
         object.__setattr__(self, "stiffnesses", k)
         object.__setattr__(self, "fractions", alpha)

@@ -69,12 +69,22 @@ class LuGre(StribeckSliding, FrictionModel):
     code: ClassVar[int] = _kernels.LUGRE
 
     def __post_init__(self) -> None:
-        check.positive("bristle_stiffness", self.bristle_stiffness, "N/m")
-        check.nonnegative("bristle_damping", self.bristle_damping, "N s/m")
-        check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m")
-        check_stribeck(
-            self.coulomb_force, self.static_force, self.stribeck_velocity, self.stribeck_exponent
+        object.__setattr__(
+            self,
+            "bristle_stiffness",
+            check.positive("bristle_stiffness", self.bristle_stiffness, "N/m"),
         )
+        object.__setattr__(
+            self,
+            "bristle_damping",
+            check.nonnegative("bristle_damping", self.bristle_damping, "N s/m"),
+        )
+        object.__setattr__(
+            self,
+            "viscous_coefficient",
+            check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m"),
+        )
+        check_stribeck(self)
 
     @property
     def n_states(self) -> int:

@@ -71,11 +71,15 @@ class Stribeck(StribeckSliding, FrictionModel):
     code: ClassVar[int] = _kernels.STATIC
 
     def __post_init__(self) -> None:
-        check_stribeck(
-            self.coulomb_force, self.static_force, self.stribeck_velocity, self.stribeck_exponent
+        check_stribeck(self)
+        object.__setattr__(
+            self,
+            "viscous_coefficient",
+            check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m"),
         )
-        check.nonnegative("viscous_coefficient", self.viscous_coefficient, "N s/m")
-        check.nonnegative("stick_velocity", self.stick_velocity, "m/s")
+        object.__setattr__(
+            self, "stick_velocity", check.nonnegative("stick_velocity", self.stick_velocity, "m/s")
+        )
 
     @property
     def n_states(self) -> int:
