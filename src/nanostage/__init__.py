@@ -16,9 +16,10 @@ compensators
     R schedules first), built from the nominal stage.
 sim
     The compiled multirate closed loop (``simulate``) and its result.
-experiments
-    The founding paper's study (``reproduce``), observer tuning (``tune``), the
-    constant-R study, the friction tour.
+studies
+    One folder per study (the founding paper's, constant R at speed, the friction tour,
+    observer tuning), each with its figures and report section; ``reproduce`` runs the
+    paper's and the constant-R study and writes their files, ``tune`` searches Q and R.
 identify
     Mass and friction from measured logs: IDIM-LS, Stribeck/LuGre/GMS fits,
     cross-validation (``estimate`` runs the observer and the RTS smoother over a log).
@@ -26,14 +27,15 @@ identify
 
 from importlib.metadata import PackageNotFoundError, version
 
-from . import compensators, control, experiments, friction, identify, metrics, trajectory
+from . import compensators, control, friction, identify, metrics, studies, trajectory
 from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .control import PID
 from .estimate import estimate
-from .experiments import reproduce, tune
 from .metrics import nrmse, peak, rms
 from .sim import SimulationResult, simulate
 from .stage import Stage
+from .studies import reproduce
+from .studies.tune import tune
 from .trajectory import Trajectory, point_to_point, sine
 
 try:
@@ -53,7 +55,6 @@ __all__ = [
     "compensators",
     "control",
     "estimate",
-    "experiments",
     "friction",
     "identify",
     "metrics",
@@ -64,6 +65,7 @@ __all__ = [
     "rms",
     "simulate",
     "sine",
+    "studies",
     "trajectory",
     "tune",
 ]

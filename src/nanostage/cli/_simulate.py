@@ -129,7 +129,7 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    from ..experiments.paper import DEFAULT_BANDWIDTH_HZ
+    from ..studies import DEFAULT_BANDWIDTH_HZ
 
     sim = sub.add_parser("simulate", help="closed-loop run: PID with or without the observer")
     sim.add_argument("--stage", type=existing_file, help="stage TOML (default: Stage.default())")

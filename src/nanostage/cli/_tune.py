@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from ._common import Progress, UsageError, existing_file, number, out_dir
 
 
 def _trajectories(text: str) -> tuple[str, ...]:
-    from ..experiments.tune import TRAJECTORY_SETS
+    from ..studies.tune import TRAJECTORY_SETS
 
     items = tuple(t.strip() for t in text.split(",") if t.strip())
     bad = [t for t in items if t not in TRAJECTORY_SETS]
@@ -22,52 +21,24 @@ def _trajectories(text: str) -> tuple[str, ...]:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
-    from .. import __version__
-    from ..experiments.tune import tune
-    from ..io import atomic_write_text, staged_directory
-    from ..report.figures import plot_convergence
     from ..stage import Stage
+    from ..studies.tune import tune
 
     stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
+    plant = Stage.from_toml(args.plant) if args.plant else None
     if args.budget < 2 and "linear" in args.trajectories:
         raise UsageError("--budget must be >= 2")
     bar = Progress(args.budget, "tune")
     result = tune(
         stage,
+        plant=plant,
         trajectories=args.trajectories,
         budget=args.budget,
         seed=args.seed,
         bandwidth_hz=args.bandwidth_hz,
         progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
+        out=args.out,
     )
-    fig = plot_convergence(result)
-    record = {
-        "nanostage_version": __version__,
-        "trajectories": list(result.trajectories),
-        "budget": args.budget,
-        "seed": args.seed,
-        "bandwidth_hz": result.bandwidth_hz,
-        "wall_time_s": result.wall_time_s,
-        "objective": "geometric mean of the NRMSE over the runs (mean log10 NRMSE)",
-        "comparison": result.comparison(),
-        "history": [
-            {
-                "index": e.index,
-                "mean_nrmse_percent": e.mean_nrmse_percent,
-                "stable": e.stable,
-                "Q": list(e.config.Q),
-            }
-            for e in result.history
-        ],
-        **result.extra,
-    }
-    with staged_directory(args.out) as out:
-        result.best.to_toml(out / "observer.toml")
-        atomic_write_text(out / "tune.json", json.dumps(record, indent=2) + "\n")
-        fig.savefig(out / "convergence.png", dpi=110)
-    plt.close(fig)
     print(f"{'parameter':<22} {'unit':<8} {'paper (start)':>14} {'tuned':>14}")
     for row in result.comparison():
         start = "-" if row["start"] is None else f"{row['start']:.4g}"
@@ -89,10 +60,17 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    from ..experiments.paper import DEFAULT_BANDWIDTH_HZ
+    from ..studies import DEFAULT_BANDWIDTH_HZ
 
     tune = sub.add_parser("tune", help="tune the observer's Q and adaptive-R law (Nelder-Mead)")
-    tune.add_argument("--stage", type=existing_file, help="stage TOML (default: Stage.default())")
+    tune.add_argument(
+        "--stage",
+        type=existing_file,
+        help="nominal stage TOML, the controllers' design model (default: Stage.default())",
+    )
+    tune.add_argument(
+        "--plant", type=existing_file, help="stage TOML of the simulated plant (default: --stage)"
+    )
     tune.add_argument(
         "--trajectories",
         type=_trajectories,

@@ -1,1 +1,1 @@
-"""Figures and reports (matplotlib; plotting never computes physics)."""
+"""Rendering: the self-contained HTML page and plotting helpers (imports no study)."""

@@ -1,4 +1,4 @@
-"""The founding paper's experiments as data: trajectories, controllers, reported results.
+"""The founding paper's experiments as data: trajectories, metric windows, reported results.
 
 A. Amthor, S. Zschaeck, C. Ament, "Position control on nanometer scale based on an adaptive
 friction compensation scheme" (TU Ilmenau). Values quoted from the paper are marked as such;
@@ -8,6 +8,8 @@ everything else is nanostage's choice and says so.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from ..controllers import DEFAULT_BANDWIDTH_HZ  # noqa: F401 - the paper study's default
 
 #: sine frequencies (Hz) and amplitudes (m) of the paper's sweep (Figs. 6 and 7)
 SINE_FREQUENCIES_HZ = (0.5, 1.0, 1.5)
@@ -24,11 +26,6 @@ LINEAR_DWELL_S = 1.0
 #: sine runs: one start-up period, then the evaluated periods (nanostage's choice)
 SINE_STARTUP_PERIODS = 1
 SINE_EVALUATED_PERIODS = 2
-
-#: PID crossover used for every run (Hz): see docs/calibration.md
-DEFAULT_BANDWIDTH_HZ = 80.0
-
-CONTROLLERS = ("pid", "pid+kf", "pid+kf-adaptive")
 
 
 @dataclass(frozen=True)

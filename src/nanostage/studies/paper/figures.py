@@ -1,34 +1,32 @@
-"""The figures of ``nanostage reproduce``: one PNG per figure of the founding paper.
+"""The figures of the paper study: one PNG per figure of the founding paper.
 
-Every function here draws what a :class:`~nanostage.experiments.reproduce.Reproduction`
-already holds; none simulates. The only thing rebuilt is the linear move's reference
-(:func:`~nanostage.experiments.reproduce.linear_move`), a trajectory, not physics, for
-its velocity and acceleration. Axes are in nm, nm/s, nm/s^2 and s as in the paper;
-forces in N.
-
-Figures are plain :class:`matplotlib.figure.Figure` objects on an Agg canvas, never
-registered with pyplot: saving them leaves the user's backend and pyplot's figure list
-alone, and each figure is released as soon as it is written.
+Every function here draws run outcomes and rows a
+:class:`~nanostage.studies.paper.study.Reproduction` already holds; none simulates. The
+only thing rebuilt is the linear move's reference
+(:func:`~nanostage.studies.paper.runs.linear_move`), a trajectory, not physics, for its
+velocity and acceleration. Axes are in nm, nm/s, nm/s^2 and s as in the paper; forces in
+N. Each figure function gets only the runs it draws, so the figures can be rendered by
+:func:`~nanostage.parallel.parallel_map` in other processes.
 """
 
 from __future__ import annotations
 
-import io
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..io import atomic_write_bytes
-from .figures import envelope, plot_tracking
+from ...parallel import parallel_map
+from ...report.plotting import envelope, new_figure, plot_tracking, save_png
+from ...trajectory import Trajectory
+from ..controllers import Controller
+from .runs import RunOutcome, linear_move, metric_start
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..experiments.reproduce import Reproduction, RunOutcome
-    from ..sim import SimulationResult
+    from ...sim import SimulationResult
+    from .study import Reproduction
 
-#: resolution of the PNGs (dots per inch)
-DPI = 110
 NM = 1e9  # m -> nm
 MN = 1e3  # N -> mN
 
@@ -75,46 +73,12 @@ CAPTIONS: dict[str, str] = {
 
 FIGURE_NAMES = tuple(CAPTIONS)
 
+
 _LABELS = {
-    "pid": "PID alone",
-    "pid+kf": "PID + observer (constant R)",
-    "pid+kf-adaptive": "PID + observer (adaptive R)",
+    Controller.PID: "PID alone",
+    Controller.PID_KF: "PID + observer (constant R)",
+    Controller.PID_KF_ADAPTIVE: "PID + observer (adaptive R)",
 }
-
-
-def _new_figure(figsize, rows, cols, **kwargs):
-    """A pyplot-free figure on an Agg canvas and its axes grid.
-
-    Margins are fixed in inches rather than found by a layout engine: the constrained
-    layout measured every tick label twice and took half the rendering time.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    width, height = figsize
-    fig = Figure(figsize=figsize)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(rows, cols, squeeze=False, **kwargs)
-    fig.subplots_adjust(
-        left=1.15 / width,
-        right=1.0 - 0.75 / width,
-        bottom=0.55 / height,
-        top=1.0 - 0.45 / height,
-        hspace=0.3,
-        wspace=0.25,
-    )
-    return fig, axes
-
-
-def _save(fig, path: Path) -> Path:
-    """Render ``fig`` to PNG, write it atomically, release the figure."""
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format="png", dpi=DPI)
-    finally:
-        # the figure is referenced by no registry: clearing drops its artists now
-        fig.clear()
-    return atomic_write_bytes(path, buf.getvalue())
 
 
 def _kept(rep: Reproduction, kind: str, controller: str) -> RunOutcome:
@@ -137,11 +101,8 @@ def _nrmse_text(value: float) -> str:
     return f"NRMSE {value:.3g} %"
 
 
-def _linear_reference(rep: Reproduction, result: SimulationResult):
+def _linear_reference(traj: Trajectory, result: SimulationResult):
     """The reference velocity of the move on the run's time grid (m/s)."""
-    from ..experiments.reproduce import linear_move
-
-    traj = linear_move(rep.stage.control_rate)
     if traj.t.size == result.t.size:
         return traj.velocity
     # a run on another grid: its own reference, differenced (a trajectory, not physics)
@@ -168,13 +129,13 @@ def _mark_window(ax, start: float) -> None:
         ax.axvline(start, color="0.4", lw=0.8, ls=":")
 
 
-def fig_trajectory(rep: Reproduction, path: Path) -> Path:
+def fig_trajectory(traj: Trajectory, path: Path) -> Path:
     """Position, velocity and acceleration of the paper's linear move (Fig. 3).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study (its stage's control rate sets the sampling).
+    traj : Trajectory
+        The move, :func:`~nanostage.studies.paper.runs.linear_move`.
     path : pathlib.Path
         Destination PNG.
 
@@ -183,10 +144,7 @@ def fig_trajectory(rep: Reproduction, path: Path) -> Path:
     pathlib.Path
         The file written.
     """
-    from ..experiments.reproduce import linear_move
-
-    traj = linear_move(rep.stage.control_rate)
-    fig, axes = _new_figure((8, 6.5), 3, 1, sharex=True)
+    fig, axes = new_figure((8, 6.5), 3, 1, sharex=True)
     ax_x, ax_v, ax_a = axes[:, 0]
     ax_x.plot(*envelope(traj.t, traj.position * NM), lw=1.2)
     ax_x.set_ylabel("position (nm)")
@@ -201,18 +159,16 @@ def fig_trajectory(rep: Reproduction, path: Path) -> Path:
         f"Fig. 3 - linear move: {traj.position.max() * NM:,.0f} nm and back, "
         f"{traj.velocity.max() * NM:,.0f} nm/s cruise"
     )
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def fig_sine(rep: Reproduction, controller: str, number: int, ylim: float, path: Path) -> Path:
+def fig_sine(o: RunOutcome, number: int, ylim: float, path: Path) -> Path:
     """Reference vs position and the error of the 0.5 Hz / 2000 nm sine (Figs. 4 and 5).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study.
-    controller : str
-        ``"pid"`` or ``"pid+kf"``.
+    o : RunOutcome
+        The kept sine run (PID alone or with the observer).
     number : int
         The paper's figure number (for the title).
     ylim : float
@@ -225,12 +181,9 @@ def fig_sine(rep: Reproduction, controller: str, number: int, ylim: float, path:
     pathlib.Path
         The file written.
     """
-    from ..experiments.reproduce import metric_start
-
-    o = _kept(rep, "sine", controller)
     res = o.result
     start = metric_start(o.spec)
-    fig, axes = _new_figure((8, 5.5), 2, 1, sharex=True)
+    fig, axes = new_figure((8, 5.5), 2, 1, sharex=True)
     ax_x, ax_e = axes[:, 0]
     plot_tracking(res, (ax_x, ax_e))
     ax_e.set_ylim(-ylim, ylim)
@@ -247,18 +200,20 @@ def fig_sine(rep: Reproduction, controller: str, number: int, ylim: float, path:
         color="0.3",
     )
     ax_x.set_title(f"Fig. {number} - {_case(o)}: {_nrmse_text(o.nrmse_percent)}")
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def fig_nrmse(rep: Reproduction, controller: str, number: int, path: Path) -> Path:
+def fig_nrmse(
+    sine_rows: Sequence[dict[str, Any]], controller: str, number: int, path: Path
+) -> Path:
     """NRMSE over the amplitude, one curve per frequency (Figs. 6 and 7).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study.
-    controller : str
-        ``"pid"`` or ``"pid+kf"``.
+    sine_rows : sequence of dict
+        The study's :meth:`~nanostage.studies.paper.study.Reproduction.sine_rows`.
+    controller : Controller or str
+        :attr:`Controller.PID` or :attr:`Controller.PID_KF`.
     number : int
         The paper's figure number (for the title).
     path : pathlib.Path
@@ -269,9 +224,9 @@ def fig_nrmse(rep: Reproduction, controller: str, number: int, path: Path) -> Pa
     pathlib.Path
         The file written.
     """
-    rows = [r for r in rep.sine_rows() if r["controller"] == controller]
+    rows = [r for r in sine_rows if r["controller"] == controller]
     freqs = sorted({r["frequency_hz"] for r in rows})
-    fig, axes = _new_figure((7, 4.5), 1, 1)
+    fig, axes = new_figure((7, 4.5), 1, 1)
     ax = axes[0, 0]
     for i, f in enumerate(freqs):
         pts = sorted(
@@ -286,26 +241,23 @@ def fig_nrmse(rep: Reproduction, controller: str, number: int, path: Path) -> Pa
     ax.grid(alpha=0.3, which="both")
     ax.legend(title="frequency", fontsize=8)
     label = _LABELS.get(controller, controller)
-    try:
-        head = rep.nrmse("sine", controller, 0.5, 2e-6)
-        suffix = f" (0.5 Hz / 2000 nm: {_nrmse_text(head)})"
-    except KeyError:
-        suffix = ""
+    head = [
+        r["nrmse_percent"]
+        for r in rows
+        if np.isclose(r["frequency_hz"], 0.5) and np.isclose(r["amplitude_nm"], 2000.0)
+    ]
+    suffix = f" (0.5 Hz / 2000 nm: {_nrmse_text(head[0])})" if head else ""
     ax.set_title(f"Fig. {number} - {label}: NRMSE over amplitude{suffix}", fontsize=10)
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def fig_linear(
-    rep: Reproduction, controller: str, number: int, ylim: float, velocity, path: Path
-) -> Path:
+def fig_linear(o: RunOutcome, number: int, ylim: float, velocity, path: Path) -> Path:
     """Tracking error of the linear move over time, reference velocity above (Figs. 8-10).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study.
-    controller : str
-        ``"pid"``, ``"pid+kf"`` or ``"pid+kf-adaptive"``.
+    o : RunOutcome
+        The kept linear-move run of one controller.
     number : int
         The paper's figure number (for the title).
     ylim : float
@@ -320,9 +272,8 @@ def fig_linear(
     pathlib.Path
         The file written.
     """
-    o = _kept(rep, "linear", controller)
     res = o.result
-    fig, axes = _new_figure((8, 5.5), 2, 1, sharex=True, gridspec_kw={"height_ratios": [1, 2.5]})
+    fig, axes = new_figure((8, 5.5), 2, 1, sharex=True, gridspec_kw={"height_ratios": [1, 2.5]})
     ax_v, ax_e = axes[:, 0]
     ax_v.plot(*envelope(res.t, velocity * NM), color="C1", lw=1)
     ax_v.set_ylabel("ref. velocity\n(nm/s)")
@@ -338,7 +289,7 @@ def fig_linear(
         f"RMS error {o.rms_error_nm:.3g} nm, peak {o.peak_error_nm:.3g} nm",
         fontsize=10,
     )
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def _friction_panels(ax_f, ax_d, res: SimulationResult) -> None:
@@ -356,13 +307,13 @@ def _friction_panels(ax_f, ax_d, res: SimulationResult) -> None:
     ax_d.set_xlim(res.t[0], res.t[-1])
 
 
-def fig_friction_sine(rep: Reproduction, path: Path) -> Path:
+def fig_friction_sine(o: RunOutcome, path: Path) -> Path:
     """True and estimated friction on the 0.5 Hz / 2000 nm sine, and the difference (Fig. 11).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study (its kept ``pid+kf`` sine run).
+    o : RunOutcome
+        The kept sine run with the observer (constant R).
     path : pathlib.Path
         Destination PNG.
 
@@ -371,26 +322,23 @@ def fig_friction_sine(rep: Reproduction, path: Path) -> Path:
     pathlib.Path
         The file written.
     """
-    from ..experiments.reproduce import metric_start
-
-    o = _kept(rep, "sine", "pid+kf")
-    fig, axes = _new_figure((8, 5.5), 2, 1, sharex=True)
+    fig, axes = new_figure((8, 5.5), 2, 1, sharex=True)
     _friction_panels(axes[0, 0], axes[1, 0], o.result)
     for ax in axes[:, 0]:
         _mark_window(ax, metric_start(o.spec))
     axes[0, 0].set_title(
         f"Fig. 11 - friction, {_case(o)}: {_nrmse_text(o.nrmse_percent)}", fontsize=10
     )
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
-def fig_friction_linear(rep: Reproduction, path: Path) -> Path:
+def fig_friction_linear(outcomes: Sequence[RunOutcome], path: Path) -> Path:
     """True and estimated friction on the linear move, constant and adaptive R (Fig. 12).
 
     Parameters
     ----------
-    rep : Reproduction
-        The study (its kept ``pid+kf`` and ``pid+kf-adaptive`` linear runs).
+    outcomes : sequence of RunOutcome
+        The kept linear-move runs with constant R and with adaptive R, in that order.
     path : pathlib.Path
         Destination PNG.
 
@@ -399,18 +347,22 @@ def fig_friction_linear(rep: Reproduction, path: Path) -> Path:
     pathlib.Path
         The file written.
     """
-    fig, axes = _new_figure((12, 5.5), 2, 2, sharex=True, sharey="row")
-    for col, controller in enumerate(("pid+kf", "pid+kf-adaptive")):
-        o = _kept(rep, "linear", controller)
+    fig, axes = new_figure((12, 5.5), 2, 2, sharex=True, sharey="row")
+    for col, o in enumerate(outcomes):
         _friction_panels(axes[0, col], axes[1, col], o.result)
         axes[0, col].set_title(
-            f"{_LABELS.get(controller, controller)}: {_nrmse_text(o.nrmse_percent)}",
+            f"{_LABELS.get(o.spec.controller, o.spec.controller)}: {_nrmse_text(o.nrmse_percent)}",
             fontsize=10,
         )
     axes[0, 1].set_ylabel("")
     axes[1, 1].set_ylabel("")
     fig.suptitle("Fig. 12 - friction force and its estimate on the linear move")
-    return _save(fig, path)
+    return save_png(fig, path)
+
+
+def _draw(job: tuple[Callable[..., Path], tuple]) -> Path:
+    func, args = job
+    return func(*args)
 
 
 def save_paper_figures(
@@ -426,12 +378,12 @@ def save_paper_figures(
     Parameters
     ----------
     rep : Reproduction
-        The study, from :func:`~nanostage.experiments.reproduce.reproduce`.
+        The study, from :func:`~nanostage.studies.paper.study.run_paper`.
     out_dir : pathlib.Path
         Folder to write into (created if missing).
     workers : int, optional
-        Processes drawing the figures in parallel (forked, so ``rep`` is shared, not
-        copied); the CPU count if omitted, 1 to draw here.
+        Processes drawing the figures (:func:`~nanostage.parallel.parallel_map`; each
+        gets only the runs of its figure); the CPU count if omitted, 1 to draw here.
 
     Returns
     -------
@@ -441,70 +393,54 @@ def save_paper_figures(
 
     Examples
     --------
-    >>> from nanostage.experiments.reproduce import reproduce  # doctest: +SKIP
-    >>> paths = save_paper_figures(reproduce(), Path("out"))  # doctest: +SKIP
+    >>> from nanostage.studies.paper import run_paper  # doctest: +SKIP
+    >>> paths = save_paper_figures(run_paper(), Path("out"))  # doctest: +SKIP
     >>> sorted(paths)[0]  # doctest: +SKIP
     'fig03_trajectory'
     """
-    from ..experiments.reproduce import metric_start
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
 
     def dest(name: str) -> Path:
         return out / f"{name}.png"
 
-    jobs: list[tuple[str, Callable[..., Path], tuple]] = [
-        ("fig03_trajectory", fig_trajectory, (rep, dest("fig03_trajectory")))
-    ]
-    sines = [_kept(rep, "sine", c) for c in ("pid", "pid+kf")]
-    sine_lim = _error_limit([(o.result, metric_start(o.spec)) for o in sines])
-    jobs.append(("fig04_sine_pid", fig_sine, (rep, "pid", 4, sine_lim, dest("fig04_sine_pid"))))
-    jobs.append(("fig05_sine_kf", fig_sine, (rep, "pid+kf", 5, sine_lim, dest("fig05_sine_kf"))))
-    jobs.append(("fig06_nrmse_pid", fig_nrmse, (rep, "pid", 6, dest("fig06_nrmse_pid"))))
-    jobs.append(("fig07_nrmse_kf", fig_nrmse, (rep, "pid+kf", 7, dest("fig07_nrmse_kf"))))
-
-    linear = {c: _kept(rep, "linear", c) for c in ("pid", "pid+kf", "pid+kf-adaptive")}
+    traj = linear_move(rep.stage.control_rate)
+    sines = {c: _kept(rep, "sine", c) for c in (Controller.PID, Controller.PID_KF)}
+    sine_lim = _error_limit([(o.result, metric_start(o.spec)) for o in sines.values()])
+    linear = {c: _kept(rep, "linear", c) for c in Controller}
     lin_lim = _error_limit([(o.result, metric_start(o.spec)) for o in linear.values()])
-    velocity = _linear_reference(rep, linear["pid"].result)
+    rows = rep.sine_rows()
+    jobs: dict[str, tuple[Callable[..., Path], tuple]] = {
+        "fig03_trajectory": (fig_trajectory, (traj, dest("fig03_trajectory"))),
+        "fig04_sine_pid": (fig_sine, (sines[Controller.PID], 4, sine_lim, dest("fig04_sine_pid"))),
+        "fig05_sine_kf": (
+            fig_sine,
+            (sines[Controller.PID_KF], 5, sine_lim, dest("fig05_sine_kf")),
+        ),
+        "fig06_nrmse_pid": (fig_nrmse, (rows, Controller.PID, 6, dest("fig06_nrmse_pid"))),
+        "fig07_nrmse_kf": (fig_nrmse, (rows, Controller.PID_KF, 7, dest("fig07_nrmse_kf"))),
+    }
     for number, (name, controller) in enumerate(
         (
-            ("fig08_linear_pid", "pid"),
-            ("fig09_linear_kf", "pid+kf"),
-            ("fig10_linear_kf_adaptive", "pid+kf-adaptive"),
+            ("fig08_linear_pid", Controller.PID),
+            ("fig09_linear_kf", Controller.PID_KF),
+            ("fig10_linear_kf_adaptive", Controller.PID_KF_ADAPTIVE),
         ),
         start=8,
     ):
-        res = linear[controller].result
-        v = velocity if velocity.size == res.t.size else _linear_reference(rep, res)
-        jobs.append((name, fig_linear, (rep, controller, number, lin_lim, v, dest(name))))
-    jobs.append(("fig11_friction_sine", fig_friction_sine, (rep, dest("fig11_friction_sine"))))
-    jobs.append(
-        ("fig12_friction_linear", fig_friction_linear, (rep, dest("fig12_friction_linear")))
+        o = linear[controller]
+        velocity = _linear_reference(traj, o.result)
+        jobs[name] = (fig_linear, (o, number, lin_lim, velocity, dest(name)))
+    jobs["fig11_friction_sine"] = (
+        fig_friction_sine,
+        (sines[Controller.PID_KF], dest("fig11_friction_sine")),
     )
-    return dict(zip([name for name, _, _ in jobs], _render(jobs, workers), strict=True))
-
-
-#: the jobs of the rendering in progress, inherited by forked workers (never pickled)
-_JOBS: list[tuple[str, Callable[..., Path], tuple]] = []
-
-
-def _run_job(index: int) -> Path:
-    _, func, args = _JOBS[index]
-    return func(*args)
-
-
-def _render(jobs: list[tuple[str, Callable[..., Path], tuple]], workers: int | None) -> list[Path]:
-    """Run the figure jobs, on forked workers where that is possible and asked for."""
-    import multiprocessing
-    import os
-
-    n = (os.cpu_count() or 1) if workers is None else workers
-    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [func(*args) for _, func, args in jobs]
-    _JOBS[:] = jobs
-    try:
-        with multiprocessing.get_context("fork").Pool(min(n, len(jobs))) as pool:
-            return pool.map(_run_job, range(len(jobs)), chunksize=1)
-    finally:
-        _JOBS.clear()
+    jobs["fig12_friction_linear"] = (
+        fig_friction_linear,
+        (
+            (linear[Controller.PID_KF], linear[Controller.PID_KF_ADAPTIVE]),
+            dest("fig12_friction_linear"),
+        ),
+    )
+    paths = parallel_map(_draw, jobs.values(), workers=workers)
+    return dict(zip(jobs, paths, strict=True))

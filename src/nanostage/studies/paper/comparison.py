@@ -1,7 +1,7 @@
 """The study against the founding paper: :func:`comparison_rows` and its verdict rules.
 
 :func:`comparison_rows` sets the study's figures beside the founding paper's
-(:data:`~nanostage.experiments.paper.PAPER_RESULTS`) and judges each with an explicit
+(:data:`~nanostage.studies.paper.data.PAPER_RESULTS`) and judges each with an explicit
 rule.
 
 Verdict rules (each result gets ``"reproduced"``, ``"partly"`` or ``"not reproduced"``;
@@ -43,10 +43,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ..experiments.paper import PAPER_RESULTS, PaperResult
+from ..controllers import Controller
+from .data import PAPER_RESULTS, PaperResult
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..experiments.reproduce import Reproduction
+    from .study import Reproduction
 
 #: a number is reproduced within this factor of the paper's, either way
 VALUE_FACTOR = 1.5
@@ -257,9 +258,10 @@ def _grid_ratio_row(result: PaperResult, sine_rows: Sequence[dict]) -> dict[str,
     # the paper's "error amplitude" (Figs. 4-5) is the peak of the error, not its RMS:
     # its 10x differs from the 15x NRMSE ratio of the same run
     peak = _grid_ratios(
-        _grid(sine_rows, "pid", "peak_error_nm"), _grid(sine_rows, "pid+kf", "peak_error_nm")
+        _grid(sine_rows, Controller.PID, "peak_error_nm"),
+        _grid(sine_rows, Controller.PID_KF, "peak_error_nm"),
     )
-    nrmse = _grid_ratios(_grid(sine_rows, "pid"), _grid(sine_rows, "pid+kf"))
+    nrmse = _grid_ratios(_grid(sine_rows, Controller.PID), _grid(sine_rows, Controller.PID_KF))
     rule = (
         "peak error (PID) / peak error (PID + observer) over the metric window at every grid "
         f"point; a point holds within {VALUE_FACTOR:g}x of the paper's; all points: "
@@ -369,7 +371,7 @@ def _constant_r_row(result: PaperResult, linear: dict[str, dict]) -> dict[str, A
         f"paper's; (b) velocity-scaled R gives at most {CURE_RATIO:g}x that peak; "
         "both: reproduced, one: partly"
     )
-    const, adapt = linear.get("pid+kf"), linear.get("pid+kf-adaptive")
+    const, adapt = linear.get(Controller.PID_KF), linear.get(Controller.PID_KF_ADAPTIVE)
     if const is None:
         return _row(result, None, "n/a", NOT_EVALUATED, rule)
     peak = float(const["peak_error_nm"])
@@ -394,7 +396,7 @@ def comparison_rows(
         The study; only its ``sine_rows()`` and ``linear_rows()`` are read.
     paper_results : sequence of PaperResult
         The paper's reported figures, by key (see
-        :data:`~nanostage.experiments.paper.PAPER_RESULTS`). Unknown keys get a row
+        :data:`~nanostage.studies.paper.data.PAPER_RESULTS`). Unknown keys get a row
         ``"not evaluated"``.
 
     Returns
@@ -408,17 +410,17 @@ def comparison_rows(
 
     Examples
     --------
-    >>> from nanostage.experiments.reproduce import reproduce  # doctest: +SKIP
-    >>> [r["verdict"] for r in comparison_rows(reproduce())][:3]  # doctest: +SKIP
+    >>> from nanostage.studies.paper import run_paper  # doctest: +SKIP
+    >>> [r["verdict"] for r in comparison_rows(run_paper())][:3]  # doctest: +SKIP
     ['not reproduced', 'not reproduced', 'reproduced']
     """
     sine = rep.sine_rows()
     linear = {r["controller"]: r for r in rep.linear_rows()}
-    pid, kf = _grid(sine, "pid"), _grid(sine, "pid+kf")
+    pid, kf = _grid(sine, Controller.PID), _grid(sine, Controller.PID_KF)
     f0, a0 = HEADLINE_FREQUENCY_HZ, HEADLINE_AMPLITUDE_NM
     head_pid, head_kf = _lookup(pid, f0, a0), _lookup(kf, f0, a0)
-    lin_pid = linear.get("pid", {}).get("nrmse_percent")
-    lin_adapt = linear.get("pid+kf-adaptive", {}).get("nrmse_percent")
+    lin_pid = linear.get(Controller.PID, {}).get("nrmse_percent")
+    lin_adapt = linear.get(Controller.PID_KF_ADAPTIVE, {}).get("nrmse_percent")
     rows = []
     for res in paper_results:
         key = res.key
@@ -445,6 +447,3 @@ def comparison_rows(
         else:
             rows.append(_row(res, None, "n/a", NOT_EVALUATED, "no rule for this result"))
     return rows
-
-
-# -- HTML --------------------------------------------------------------------------------

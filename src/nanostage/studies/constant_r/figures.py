@@ -1,4 +1,4 @@
-"""Figure and HTML fragment of the constant-R study (plotting only; nothing simulated)."""
+"""Figure and report section of the constant-R study (plotting only; nothing simulated)."""
 
 from __future__ import annotations
 
@@ -8,19 +8,30 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..experiments.constant_r import CONTROLLERS, CRUISE_FRACTION
-from .figures import envelope
+from ...report.html import Figure, Section
+from ...report.plotting import envelope
+from ..controllers import Controller
+from .cruise import CRUISE_FRACTION
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..experiments.constant_r import ConstantRStudy
+    from .study import ConstantRResult
+
+#: name of the figure written by :func:`constant_r_section`
+FIGURE_NAME = "constant_r_study"
+CAPTION = (
+    "Constant R at speed: (a) true tracking error in the cruise phase of the shortened "
+    "linear move under the most telling condition, constant vs velocity-scaled R; (b) "
+    "cruise-phase RMS of the measured error per condition and controller."
+)
+TITLE = "Constant R at speed"
 
 
-def study_html(study: ConstantRStudy) -> str:
+def study_html(study: ConstantRResult) -> str:
     """The study's rows as a self-contained, escaped HTML fragment.
 
     Parameters
     ----------
-    study : ConstantRStudy
+    study : ConstantRResult
         The finished study.
 
     Returns
@@ -59,12 +70,12 @@ def study_html(study: ConstantRStudy) -> str:
     )
 
 
-def plot_constant_r_study(study: ConstantRStudy, path: str | Path | None = None):
+def plot_constant_r(study: ConstantRResult, path: str | Path | None = None):
     """(a) Cruise-phase error of the telling condition; (b) cruise RMS per condition.
 
     Parameters
     ----------
-    study : ConstantRStudy
+    study : ConstantRResult
         The computed study.
     path : str or pathlib.Path, optional
         Save the figure there (PNG at 120 dpi).
@@ -76,7 +87,11 @@ def plot_constant_r_study(study: ConstantRStudy, path: str | Path | None = None)
     """
     import matplotlib.pyplot as plt
 
-    names = {"pid": "PID", "pid+kf": "constant R", "pid+kf-adaptive": "adaptive R"}
+    names = {
+        Controller.PID: "PID",
+        Controller.PID_KF: "constant R",
+        Controller.PID_KF_ADAPTIVE: "adaptive R",
+    }
     fig, (ax_e, ax_b) = plt.subplots(1, 2, figsize=(13, 4.8))
     # fixed margins (room for the rotated condition labels) instead of a layout engine
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.27, top=0.93, wspace=0.17)
@@ -89,7 +104,7 @@ def plot_constant_r_study(study: ConstantRStudy, path: str | Path | None = None)
             ha="center",
             transform=ax_e.transAxes,
         )
-    for controller, color in (("pid+kf", "C3"), ("pid+kf-adaptive", "C0")):
+    for controller, color in ((Controller.PID_KF, "C3"), (Controller.PID_KF_ADAPTIVE, "C0")):
         if controller not in study.kept:
             continue
         res = study.kept[controller]
@@ -108,7 +123,7 @@ def plot_constant_r_study(study: ConstantRStudy, path: str | Path | None = None)
     ax_e.legend(fontsize=8, loc="upper right")
     labels = [c.label for c in study.conditions]
     x = np.arange(len(labels))
-    for j, controller in enumerate(CONTROLLERS):
+    for j, controller in enumerate(Controller):
         rms = [study.outcome(lab, controller).cruise_rms_nm for lab in labels]
         ax_b.bar(x + (j - 1) * 0.27, rms, 0.27, label=names[controller], color=f"C{(2, 3, 0)[j]}")
     ax_b.set_yscale("log")
@@ -120,3 +135,27 @@ def plot_constant_r_study(study: ConstantRStudy, path: str | Path | None = None)
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
+
+
+def constant_r_section(study: ConstantRResult, out: Path) -> Section:
+    """Write ``constant_r_study.png`` into ``out``; the table and the figure as a section.
+
+    Parameters
+    ----------
+    study : ConstantRResult
+        The computed study.
+    out : pathlib.Path
+        Folder (created if missing).
+
+    Returns
+    -------
+    Section
+        Titled "Constant R at speed".
+    """
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / f"{FIGURE_NAME}.png"
+    plt.close(plot_constant_r(study, path))
+    return Section(TITLE, study_html(study), (Figure(FIGURE_NAME, path, CAPTION),))

@@ -5,7 +5,7 @@ negative damping ``-c``. Linearising the sampled loop (plant, ZOH, delay line, P
 optionally, the stationary Kalman observer) about steady sliding gives a linear map per
 control period; :func:`sliding_loop_poles` returns its eigenvalues and
 :func:`critical_negative_slope` the steepest falling slope the loop tolerates. The
-constant-R study (:mod:`nanostage.experiments.constant_r`) uses these limits to explain
+constant-R study (:mod:`nanostage.studies.constant_r`) uses these limits to explain
 when the constant-R observer oscillates at speed.
 """
 
@@ -15,10 +15,10 @@ import math
 
 import numpy as np
 
-from .. import _validate as check
-from ..compensators import KalmanFrictionObserver
-from ..control import PID
-from ..stage import Stage
+from ... import _validate as check
+from ...compensators import KalmanFrictionObserver
+from ...control import PID
+from ...stage import Stage
 
 #: eigenvalues this close to z = 1 are the observer's unexcited dF/dt random walk
 _MARGINAL = 1e-6

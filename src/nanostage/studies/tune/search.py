@@ -17,23 +17,27 @@ penalty and is recorded as skipped.
 
 from __future__ import annotations
 
+import json
 import math
-import multiprocessing
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Executor
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .. import _validate as check
-from ..compensators import ObserverConfig, VelocityScaledR
-from ..control import PID
-from ..stage import Stage
-from . import paper
-from .reproduce import RunSpec, run_one
+from ... import _validate as check
+from ...compensators import ObserverConfig, VelocityScaledR
+from ...io import atomic_write_text, staged_directory
+from ...parallel import can_fork, parallel_map, process_pool, worker_count
+from ...report.html import Figure, Section, escape, table
+from ...stage import Stage
+from .._files import nanostage_version
+from ..controllers import Controller
+from ..paper import data as paper
+from ..paper.runs import RunSpec, run_one
 
 TRAJECTORY_SETS = ("sine-grid", "linear")
 #: objective of an unstable candidate (log10 of 1000 % NRMSE)
@@ -87,6 +91,10 @@ class TuneResult:
         PID crossover used.
     wall_time_s : float
         Wall time of the search (s).
+    budget : int
+        Evaluations allowed.
+    seed : int
+        Noise seed of the simulations.
     extra : dict
         Observer bandwidths of ``start`` and ``best`` on the stage.
     """
@@ -97,6 +105,8 @@ class TuneResult:
     trajectories: tuple[str, ...]
     bandwidth_hz: float
     wall_time_s: float
+    budget: int = 0
+    seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -157,6 +167,74 @@ class TuneResult:
         )
         return rows
 
+    def record(self) -> dict[str, Any]:
+        """The contents of ``tune.json``: settings, the comparison and the history.
+
+        Returns
+        -------
+        dict
+            JSON-ready.
+        """
+        return {
+            "nanostage_version": nanostage_version(),
+            "trajectories": list(self.trajectories),
+            "budget": self.budget,
+            "seed": self.seed,
+            "bandwidth_hz": self.bandwidth_hz,
+            "wall_time_s": self.wall_time_s,
+            "objective": "geometric mean of the NRMSE over the runs (mean log10 NRMSE)",
+            "comparison": self.comparison(),
+            "history": [
+                {
+                    "index": e.index,
+                    "mean_nrmse_percent": e.mean_nrmse_percent,
+                    "stable": e.stable,
+                    "Q": list(e.config.Q),
+                }
+                for e in self.history
+            ],
+            **self.extra,
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """The search's entries of a summary: :meth:`record` without the version.
+
+        Returns
+        -------
+        dict
+            JSON-ready.
+        """
+        return {k: v for k, v in self.record().items() if k != "nanostage_version"}
+
+    def save(self, out: Path) -> Section:
+        """Write ``observer.toml``, ``tune.json`` and ``convergence.png`` into ``out``.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder (created if missing).
+
+        Returns
+        -------
+        Section
+            The comparison table and the convergence figure.
+        """
+        from .figures import save_convergence
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        self.best.to_toml(out / "observer.toml")
+        atomic_write_text(out / "tune.json", json.dumps(self.record(), indent=2) + "\n")
+        path = save_convergence(self, out / "convergence.png")
+        rows = [
+            [(escape(r["parameter"]), ""), (escape(r["unit"]), "")]
+            + [(escape("-" if r[k] is None else f"{r[k]:.4g}"), "num") for k in ("start", "tuned")]
+            for r in self.comparison()
+        ]
+        body = table("tune-table", ("parameter", "unit", "start", "tuned"), rows)
+        caption = "Objective of every candidate and the best so far."
+        return Section("Observer tuning", body, (Figure("convergence", path, caption),))
+
 
 def tuning_runs(trajectories: Sequence[str]) -> list[RunSpec]:
     """The runs scored for each candidate.
@@ -175,12 +253,12 @@ def tuning_runs(trajectories: Sequence[str]) -> list[RunSpec]:
     runs: list[RunSpec] = []
     if "sine-grid" in trajectories:
         runs += [
-            RunSpec("sine", "pid+kf", f, a)
+            RunSpec("sine", Controller.PID_KF, f, a)
             for f in paper.SINE_FREQUENCIES_HZ
             for a in paper.SINE_AMPLITUDES_M
         ]
     if "linear" in trajectories:
-        runs.append(RunSpec("linear", "pid+kf-adaptive", 0.0, paper.LINEAR_DISTANCE_M))
+        runs.append(RunSpec("linear", Controller.PID_KF_ADAPTIVE, 0.0, paper.LINEAR_DISTANCE_M))
     return runs
 
 
@@ -216,8 +294,8 @@ def _at_bounds(config: ObserverConfig, start: ObserverConfig) -> list[str]:
 
 
 def _score(args: tuple) -> tuple[float, bool]:
-    spec, stage, pid, config, seed = args
-    out = run_one(spec, stage, pid, config, config, seed)
+    spec, stage, plant, bandwidth_hz, config, seed = args
+    out = run_one(spec, stage, plant, bandwidth_hz, config, config, seed)
     if not out.stable or not math.isfinite(out.nrmse_percent) or out.nrmse_percent <= 0:
         return UNSTABLE_PENALTY, False
     return math.log10(out.nrmse_percent), True
@@ -226,20 +304,26 @@ def _score(args: tuple) -> tuple[float, bool]:
 def tune(
     stage: Stage | None = None,
     *,
+    plant: Stage | None = None,
     trajectories: Sequence[str] = TRAJECTORY_SETS,
     budget: int = 40,
     seed: int = 0,
     start: ObserverConfig | None = None,
     bandwidth_hz: float = paper.DEFAULT_BANDWIDTH_HZ,
     workers: int | None = None,
+    executor: Executor | None = None,
     progress: Callable[[Evaluation], None] | None = None,
+    out: Path | None = None,
 ) -> TuneResult:
     """Search Q (and the adaptive-R law) to minimise the NRMSE over the trajectories.
 
     Parameters
     ----------
     stage : Stage, optional
-        The plant; ``Stage.default()`` if omitted.
+        The nominal stage the PID and the observers are designed on;
+        ``Stage.default()`` if omitted.
+    plant : Stage, optional
+        The stage simulated; ``stage`` if omitted.
     trajectories : sequence of str
         Non-empty subset of ``("sine-grid", "linear")``.
     budget : int
@@ -252,9 +336,15 @@ def tune(
     bandwidth_hz : float
         PID crossover (Hz) of the fixed PID.
     workers : int, optional
-        Processes for the runs of one candidate; the CPU count if omitted.
+        Processes for the runs of one candidate (one forked pool for the whole search);
+        the CPU count if omitted.
+    executor : concurrent.futures.Executor, optional
+        Run the candidates' runs there instead.
     progress : callable, optional
         Called with each :class:`Evaluation`.
+    out : pathlib.Path, optional
+        Also write ``observer.toml``, ``tune.json`` and ``convergence.png`` there
+        (:meth:`TuneResult.save`, all or nothing).
 
     Returns
     -------
@@ -262,6 +352,7 @@ def tune(
         The best stable candidate, the history and the comparison with the start.
     """
     stage = Stage.default() if stage is None else stage
+    plant = stage if plant is None else plant
     trajectories = tuple(trajectories)
     if not trajectories or any(t not in TRAJECTORY_SETS for t in trajectories):
         raise ValueError(
@@ -275,31 +366,20 @@ def tune(
         start = ObserverConfig.paper(adaptive=adaptive)
     elif adaptive and not isinstance(start.r_schedule, VelocityScaledR):
         start = ObserverConfig(start.Q, start.R, ObserverConfig.paper(True).r_schedule)
-    pid = PID.for_stage(stage, bandwidth_hz)
     runs = tuning_runs(trajectories)
-    if workers is None:
-        n_workers = os.cpu_count() or 1
-    else:
-        n_workers = check.integer("workers", workers, 1, 64)
+    n_workers = worker_count(workers)
     u0 = np.zeros(6 if adaptive else 4)
     if adaptive:
         u0[4] = math.log10(start.r_schedule.reference_velocity)
         u0[5] = start.r_schedule.exponent
     history: list[Evaluation] = []
 
-    pool = None
-    if n_workers > 1 and len(runs) > 1 and "fork" in multiprocessing.get_all_start_methods():
-        run_one(runs[-1], stage, pid, start, start, seed)  # compile before forking
-        pool = ProcessPoolExecutor(
-            max_workers=n_workers, mp_context=multiprocessing.get_context("fork")
-        )
-
-    def objective(u: np.ndarray) -> float:
+    def objective(u: np.ndarray, pool: Executor | None) -> float:
         if len(history) >= budget:
             return history[-1].objective if history else UNSTABLE_PENALTY
         config = _decode(u, start, adaptive)
-        jobs = [(spec, stage, pid, config, seed) for spec in runs]
-        scores = list(pool.map(_score, jobs)) if pool else [_score(j) for j in jobs]
+        jobs = [(spec, stage, plant, bandwidth_hz, config, seed) for spec in runs]
+        scores = parallel_map(_score, jobs, executor=pool, workers=1)
         stable = all(ok for _, ok in scores)
         value = float(np.mean([s for s, _ in scores])) if stable else UNSTABLE_PENALTY
         ev = Evaluation(len(history), config, value, 10.0**value, stable)
@@ -311,11 +391,15 @@ def tune(
     from scipy.optimize import minimize  # at call time: keeps `import nanostage` light
 
     t0 = time.perf_counter()
-    try:
+    local = executor is None and n_workers > 1 and len(runs) > 1 and can_fork()
+    if local:
+        run_one(runs[-1], stage, plant, bandwidth_hz, start, start, seed)  # compile before forking
+    with process_pool(n_workers if local else 1) as pool:
         simplex = [u0] + [u0 + np.eye(u0.size)[i] * (1.0 if i < 4 else 0.5) for i in range(u0.size)]
         minimize(
             objective,
             u0,
+            args=(executor if executor is not None else pool,),
             method="Nelder-Mead",
             options={
                 "maxfev": budget,
@@ -324,9 +408,6 @@ def tune(
                 "fatol": 1e-4,
             },
         )
-    finally:
-        if pool is not None:
-            pool.shutdown()
     best = min([e for e in history if e.stable] or history, key=lambda e: e.objective)
     extra = {
         "start_bandwidth_hz": start.build(
@@ -338,12 +419,18 @@ def tune(
         "skipped_unstable": sum(not e.stable for e in history),
         "at_search_bound": _at_bounds(best.config, start),
     }
-    return TuneResult(
+    result = TuneResult(
         best=best.config,
         start=start,
         history=history,
         trajectories=trajectories,
         bandwidth_hz=bandwidth_hz,
         wall_time_s=time.perf_counter() - t0,
+        budget=budget,
+        seed=seed,
         extra=extra,
     )
+    if out is not None:
+        with staged_directory(out) as staged:
+            result.save(staged)
+    return result

@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from itertools import pairwise
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .. import _validate as check
-from ..friction import GMS, Coulomb, Dahl, ElastoPlastic, FrictionModel, LuGre, Stribeck, response
+from ... import _validate as check
+from ...friction import GMS, Coulomb, Dahl, ElastoPlastic, FrictionModel, LuGre, Stribeck, response
+from ...io import atomic_write_text, staged_directory
+from ...report.html import Figure, Section
+from .._files import nanostage_version
 
 # Canudas de Wit et al. 1995, Table I, shared by every model of the tour
 FC, FS, VS, SIGMA0, SIGMA2 = 1.0, 1.5, 1e-3, 1e5, 0.4
@@ -104,9 +110,56 @@ class FrictionTour:
         matplotlib.figure.Figure
             The figure.
         """
-        from ..report.figures import plot_friction_tour
+        from .figures import plot_friction_tour
 
         return plot_friction_tour(self)
+
+    def summary(self) -> dict[str, Any]:
+        """The tour's ``summary.json``: each model, its sliding force, its pre-sliding peak.
+
+        Returns
+        -------
+        dict
+            JSON-ready.
+        """
+        return {
+            "nanostage_version": nanostage_version(),
+            "models": self.parameters,
+            "steady_state_at_1mm_per_s_n": {
+                name: float(curve[abs(self.velocity - 1e-3).argmin()])
+                for name, curve in self.steady.items()
+            },
+            "presliding_peak_force_n": {
+                name: float(abs(force).max()) for name, force in self.hysteresis.items()
+            },
+        }
+
+    def save(self, out: Path) -> Section:
+        """Write ``friction_models.png`` and ``summary.json`` into ``out``.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder (created if missing).
+
+        Returns
+        -------
+        Section
+            The figure, as a report section.
+        """
+        import matplotlib.pyplot as plt
+
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        fig = self.plot()
+        try:
+            fig.savefig(out / "friction_models.png", dpi=120)
+        finally:
+            plt.close(fig)
+        atomic_write_text(out / "summary.json", json.dumps(self.summary(), indent=2) + "\n")
+        caption = "Steady-state friction curves and pre-sliding hysteresis of every model."
+        figure = Figure("friction_models", out / "friction_models.png", caption)
+        return Section("Friction models", "", (figure,))
 
 
 def friction_tour(
@@ -115,6 +168,7 @@ def friction_tour(
     presliding_range: float = 3e-5,
     speed: float = 1e-5,
     dt: float = 1e-4,
+    out: Path | None = None,
 ) -> FrictionTour:
     """Compute the steady-state curves and a pre-sliding reversal test of each model.
 
@@ -133,6 +187,9 @@ def friction_tour(
         Speed along the reversal path (m/s), > 0.
     dt : float
         Integration step (s), > 0.
+    out : pathlib.Path, optional
+        Also write ``friction_models.png`` and ``summary.json`` there
+        (:meth:`FrictionTour.save`, all or nothing).
 
     Returns
     -------
@@ -144,7 +201,7 @@ def friction_tour(
     velocity = np.linspace(-5e-3, 5e-3, 1001)
     path = reversal_path(np.array([r, -r, r / 2, -r / 4, r / 2, -r, r]), speed, dt)
     displacement = np.cumsum(path) * dt
-    return FrictionTour(
+    tour = FrictionTour(
         velocity=velocity,
         steady={name: m.steady_state(velocity) for name, m in models.items()},
         displacement=displacement,
@@ -152,3 +209,7 @@ def friction_tour(
         hysteresis={name: response(m, path, dt) for name, m in models.items() if m.n_states},
         parameters={name: repr(m) for name, m in models.items()},
     )
+    if out is not None:
+        with staged_directory(out) as staged:
+            tour.save(staged)
+    return tour

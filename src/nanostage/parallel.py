@@ -1,0 +1,135 @@
+"""One parallel map for every study: any :class:`concurrent.futures.Executor`, order kept.
+
+:func:`parallel_map` runs ``fn`` over ``items`` on the executor it is handed (a local
+process pool, a thread pool, or a Dask client's ``get_executor()`` on a cluster) and
+returns the results in the order of ``items``. Without an executor it makes a process
+pool itself, forked where the platform allows it (the workers inherit the numba kernels
+compiled or loaded here, instead of compiling them again), or runs in this process for
+``workers=1``. The result of each item depends only on the item, so the results do not
+depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import TypeVar
+
+from . import _validate as check
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def worker_count(workers: int | None = None) -> int:
+    """Processes :func:`parallel_map` uses without an executor.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Asked-for number, 1 to 64; the machine's CPU count if omitted.
+
+    Returns
+    -------
+    int
+        The number of processes (1: run in this process).
+    """
+    if workers is None:
+        return os.cpu_count() or 1
+    return check.integer("workers", workers, 1, 64)
+
+
+def can_fork() -> bool:
+    """Whether a forked process pool is available (it is on Linux and macOS).
+
+    Returns
+    -------
+    bool
+        True if the ``fork`` start method exists.
+    """
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def parallel_map(
+    fn: Callable[[T], R],
+    items: Iterable[T],
+    *,
+    executor: Executor | None = None,
+    workers: int | None = None,
+    progress: Callable[[R], None] | None = None,
+) -> list[R]:
+    """``[fn(x) for x in items]``, on an executor or a process pool, in the items' order.
+
+    Parameters
+    ----------
+    fn : callable
+        A function of one item; picklable (module level) when it runs in other processes.
+    items : iterable
+        The inputs; each (and each result) is pickled to and from other processes.
+    executor : concurrent.futures.Executor, optional
+        Where to run; ``workers`` is then ignored and the executor is left open.
+    workers : int, optional
+        Without an executor: processes of the pool made here (forked where available),
+        the CPU count if omitted; 1, a single item or no ``fork`` runs in this process.
+    progress : callable, optional
+        Called with each result, in the items' order, as it becomes available.
+
+    Returns
+    -------
+    list
+        ``fn(item)`` for every item, in order.
+
+    Examples
+    --------
+    >>> parallel_map(abs, [-2, 1, -3], workers=1)
+    [2, 1, 3]
+    """
+    jobs = list(items)
+    if executor is not None:
+        return _collect(executor, fn, jobs, progress)
+    with process_pool(max(1, min(worker_count(workers), len(jobs)))) as pool:
+        if pool is not None:
+            return _collect(pool, fn, jobs, progress)
+    results = []
+    for job in jobs:
+        results.append(fn(job))
+        if progress is not None:
+            progress(results[-1])
+    return results
+
+
+@contextmanager
+def process_pool(workers: int | None = None) -> Iterator[Executor | None]:
+    """A forked process pool to hand to several :func:`parallel_map` calls, or None.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Processes, the CPU count if omitted.
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor or None
+        The pool (shut down on exit); None for one worker or without ``fork``, meaning
+        "run in this process".
+    """
+    n = worker_count(workers)
+    if n <= 1 or not can_fork():
+        yield None
+        return
+    ctx = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        yield pool
+
+
+def _collect(executor: Executor, fn, jobs: list, progress) -> list:
+    futures = [executor.submit(fn, job) for job in jobs]
+    results = []
+    for future in futures:
+        results.append(future.result())
+        if progress is not None:
+            progress(results[-1])
+    return results

@@ -1,0 +1,85 @@
+"""The controllers the studies compare, as one type, and how each is built.
+
+Every label is a :class:`Controller` (a :class:`enum.StrEnum`, so CSV and JSON output
+show the plain strings ``"pid"``, ``"pid+kf"``, ``"pid+kf-adaptive"``).
+:func:`build_controller` makes the PID and the compensator of a label from the NOMINAL
+stage only; the plant that is simulated is the caller's business.
+"""
+
+from __future__ import annotations
+
+import enum
+
+from ..compensators import KalmanFrictionObserver, ObserverConfig
+from ..control import PID
+from ..stage import Stage
+
+#: PID crossover used for every run (Hz): see docs/calibration.md
+DEFAULT_BANDWIDTH_HZ = 80.0
+
+
+class Controller(enum.StrEnum):
+    """A controller of the founding paper's study.
+
+    ``PID`` alone; ``PID_KF`` with the Kalman friction observer fed forward, constant R;
+    ``PID_KF_ADAPTIVE`` with R scaled with the estimated velocity.
+    """
+
+    PID = "pid"
+    PID_KF = "pid+kf"
+    PID_KF_ADAPTIVE = "pid+kf-adaptive"
+
+
+def build_controller(
+    controller: Controller | str,
+    nominal: Stage,
+    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ,
+    *,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+    r_scale: float = 1.0,
+) -> tuple[PID, KalmanFrictionObserver | None]:
+    """The PID and the compensator (or None) of ``controller``, designed on ``nominal``.
+
+    Parameters
+    ----------
+    controller : Controller or str
+        The label.
+    nominal : Stage
+        The stage the controller is designed on (mass, force constant, rates, delay).
+    bandwidth_hz : float
+        PID crossover (Hz), see :meth:`PID.for_stage`.
+    config : ObserverConfig, optional
+        Observer tuning with constant R; :meth:`KalmanFrictionObserver.paper` if omitted.
+    adaptive : ObserverConfig, optional
+        Observer tuning with velocity-scaled R; the paper's if omitted.
+    r_scale : float
+        Factor on the observer's base R (both schedules).
+
+    Returns
+    -------
+    pid : PID
+        ``PID.for_stage(nominal, bandwidth_hz)``.
+    compensator : KalmanFrictionObserver or None
+        None for :attr:`Controller.PID`.
+    """
+    pid = PID.for_stage(nominal, bandwidth_hz)
+    label = Controller(controller)
+    if label is Controller.PID:
+        return pid, None
+    is_adaptive = label is Controller.PID_KF_ADAPTIVE
+    cfg = adaptive if is_adaptive else config
+    if cfg is None:
+        base = KalmanFrictionObserver.paper(nominal, adaptive=is_adaptive)
+    else:
+        base = cfg.build(nominal.mass, nominal.force_constant, nominal.control_period)
+    if r_scale == 1.0:
+        return pid, base
+    return pid, KalmanFrictionObserver(
+        base.mass,
+        base.force_constant,
+        base.period,
+        Q=base.Q,
+        R=base.R * r_scale,
+        r_schedule=base.r_schedule,
+    )

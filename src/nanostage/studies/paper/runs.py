@@ -1,0 +1,186 @@
+"""The runs of the founding paper's study: what each is, how it is simulated and measured."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ...compensators import ObserverConfig
+from ...sim import SimulationResult, simulate
+from ...stage import Stage
+from ...trajectory import Trajectory, point_to_point, sine
+from ..controllers import Controller, build_controller
+from . import data
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run of the study.
+
+    Parameters
+    ----------
+    kind : str
+        ``"sine"`` or ``"linear"``.
+    controller : Controller
+        PID alone, with the constant-R observer or with the velocity-scaled R.
+    frequency_hz : float
+        Sine frequency (Hz); 0 for the linear move.
+    amplitude_m : float
+        Sine amplitude (m); the distance for the linear move.
+    keep : bool
+        Keep the whole signal (for figures), not only the metrics.
+    """
+
+    kind: str
+    controller: Controller
+    frequency_hz: float = 0.0
+    amplitude_m: float = 0.0
+    keep: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "controller", Controller(self.controller))
+
+    @property
+    def name(self) -> str:
+        """A readable label, e.g. ``sine 0.5 Hz 2000 nm pid``."""
+        if self.kind == "sine":
+            return f"sine {self.frequency_hz:g} Hz {self.amplitude_m * 1e9:g} nm {self.controller}"
+        return f"linear {self.controller}"
+
+
+def paper_runs() -> list[RunSpec]:
+    """The 24 sine runs and 3 linear-move runs of the paper, in the paper's order.
+
+    Returns
+    -------
+    list of RunSpec
+        Sines (every frequency x amplitude, PID alone and with the constant-R observer),
+        then the linear move with the PID alone, constant R and adaptive R. The runs
+        whose signals the figures show are marked ``keep``.
+    """
+    runs = [
+        RunSpec("sine", c, f, a, keep=(f == 0.5 and a == 2e-6))
+        for f in data.SINE_FREQUENCIES_HZ
+        for a in data.SINE_AMPLITUDES_M
+        for c in (Controller.PID, Controller.PID_KF)
+    ]
+    runs += [RunSpec("linear", c, 0.0, data.LINEAR_DISTANCE_M, keep=True) for c in Controller]
+    return runs
+
+
+def linear_move(rate: float) -> Trajectory:
+    """The paper's 10 mm move with return (dwell before, between and after the legs).
+
+    Parameters
+    ----------
+    rate : float
+        Sample rate (Hz).
+
+    Returns
+    -------
+    Trajectory
+        The jerk-limited move.
+    """
+    return point_to_point(
+        data.LINEAR_DISTANCE_M,
+        data.LINEAR_MAX_VELOCITY,
+        data.LINEAR_MAX_ACCELERATION,
+        data.LINEAR_MAX_JERK,
+        rate,
+        dwell=data.LINEAR_DWELL_S,
+        return_trip=True,
+        origin_dwell=data.LINEAR_DWELL_S,
+    )
+
+
+def metric_start(spec: RunSpec) -> float:
+    """Start of the metric window (s): after the sine's start-up periods; 0 for the move."""
+    if spec.kind == "sine":
+        return data.SINE_STARTUP_PERIODS / spec.frequency_hz
+    return 0.0
+
+
+@dataclass(frozen=True)
+class RunOutcome:
+    """Metrics of one run, and its signals when the spec asked to keep them.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        What was run.
+    nrmse_percent : float
+        NRMSE over the metric window (%).
+    rms_error_nm : float
+        RMS error over the window (nm).
+    peak_error_nm : float
+        Peak error over the window (nm).
+    stable : bool
+        The run's stability flag.
+    reason : str
+        Why not stable ("" if stable).
+    result : SimulationResult or None
+        The whole run, if kept.
+    """
+
+    spec: RunSpec
+    nrmse_percent: float
+    rms_error_nm: float
+    peak_error_nm: float
+    stable: bool
+    reason: str
+    result: SimulationResult | None = None
+
+
+def run_one(
+    spec: RunSpec,
+    stage: Stage,
+    plant: Stage,
+    bandwidth_hz: float,
+    config: ObserverConfig,
+    adaptive: ObserverConfig,
+    seed: int,
+) -> RunOutcome:
+    """Simulate one spec on ``plant`` with the controller designed on ``stage``.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    stage : Stage
+        The nominal stage: the PID, the observer and the reference's rate come from it.
+    plant : Stage
+        The stage simulated.
+    bandwidth_hz : float
+        PID crossover (Hz).
+    config : ObserverConfig
+        Observer tuning with constant R.
+    adaptive : ObserverConfig
+        Observer tuning with velocity-scaled R.
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    RunOutcome
+        Metrics (and the signals if ``spec.keep``).
+    """
+    if spec.kind == "sine":
+        periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
+        ref = sine(
+            spec.amplitude_m, spec.frequency_hz, periods / spec.frequency_hz, stage.control_rate
+        )
+    else:
+        ref = linear_move(stage.control_rate)
+    pid, compensator = build_controller(
+        spec.controller, stage, bandwidth_hz, config=config, adaptive=adaptive
+    )
+    result = simulate(plant, ref, pid, compensator, seed=seed)
+    start = metric_start(spec)
+    return RunOutcome(
+        spec=spec,
+        nrmse_percent=result.nrmse(start),
+        rms_error_nm=result.rms_error(start) * 1e9,
+        peak_error_nm=result.peak_error(start) * 1e9,
+        stable=result.stable,
+        reason=result.reason,
+        result=result if spec.keep else None,
+    )

@@ -1,0 +1,400 @@
+"""The founding paper's study on a stage: the sine sweep and the linear move, as a result.
+
+:func:`run_paper` runs the 27 runs of :func:`~nanostage.studies.paper.runs.paper_runs`;
+:class:`Reproduction` holds their metrics and the figure runs' signals, the headline
+figures (:meth:`Reproduction.headline`), and writes its tables, figures and report
+section (:meth:`Reproduction.save`). :class:`PaperStudy` is its entry in the list of
+studies ``nanostage reproduce`` runs.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ... import _validate as check
+from ...compensators import ObserverConfig
+from ...control import PID
+from ...io import atomic_write_text
+from ...parallel import can_fork, parallel_map, worker_count
+from ...report.html import Section
+from ...sim import SimulationResult, simulate
+from ...stage import Stage
+from ...trajectory import sine
+from .._files import csv_text
+from .._study import Setup
+from ..controllers import Controller, build_controller
+from . import data
+from .runs import RunOutcome, RunSpec, paper_runs, run_one
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """The study's outcome: every run's metrics, the kept signals, what was used.
+
+    Parameters
+    ----------
+    outcomes : list of RunOutcome
+        One per run of :func:`paper_runs`, in that order.
+    stage : Stage
+        The nominal stage the controllers are designed on.
+    plant : Stage
+        The stage simulated (``stage`` unless given).
+    pid : PID
+        The controller, ``PID.for_stage(stage, bandwidth_hz)``.
+    config : ObserverConfig
+        Observer tuning (constant R).
+    adaptive : ObserverConfig
+        Observer tuning (adaptive R).
+    bandwidth_hz : float
+        PID crossover.
+    seed : int
+        Noise seed.
+    wall_time_s : float
+        Wall time of the runs (s).
+    """
+
+    outcomes: list[RunOutcome]
+    stage: Stage
+    plant: Stage
+    pid: PID
+    config: ObserverConfig
+    adaptive: ObserverConfig
+    bandwidth_hz: float
+    seed: int
+    wall_time_s: float
+
+    def sine_rows(self) -> list[dict[str, Any]]:
+        """Rows of ``sine_nrmse.csv``.
+
+        Returns
+        -------
+        list of dict
+            ``frequency_hz, amplitude_nm, controller, nrmse_percent, rms_error_nm,
+            peak_error_nm`` per sine run.
+        """
+        return [
+            {
+                "frequency_hz": o.spec.frequency_hz,
+                "amplitude_nm": o.spec.amplitude_m * 1e9,
+                "controller": o.spec.controller,
+                "nrmse_percent": o.nrmse_percent,
+                "rms_error_nm": o.rms_error_nm,
+                "peak_error_nm": o.peak_error_nm,
+            }
+            for o in self.outcomes
+            if o.spec.kind == "sine"
+        ]
+
+    def linear_rows(self) -> list[dict[str, Any]]:
+        """Rows of ``linear.csv``.
+
+        Returns
+        -------
+        list of dict
+            ``controller, nrmse_percent, rms_error_nm, peak_error_nm, stable`` per run.
+        """
+        return [
+            {
+                "controller": o.spec.controller,
+                "nrmse_percent": o.nrmse_percent,
+                "rms_error_nm": o.rms_error_nm,
+                "peak_error_nm": o.peak_error_nm,
+                "stable": o.stable,
+            }
+            for o in self.outcomes
+            if o.spec.kind == "linear"
+        ]
+
+    def nrmse(
+        self, kind: str, controller: str, frequency_hz: float = 0.0, amplitude_m: float = 0.0
+    ) -> float:
+        """NRMSE (%) of one run of the study.
+
+        Parameters
+        ----------
+        kind : str
+            ``"sine"`` or ``"linear"``.
+        controller : Controller or str
+            The controller.
+        frequency_hz : float
+            Sine frequency (Hz).
+        amplitude_m : float
+            Sine amplitude (m).
+
+        Returns
+        -------
+        float
+            The run's NRMSE (%).
+        """
+        return self._outcome(kind, controller, frequency_hz, amplitude_m).nrmse_percent
+
+    def _outcome(self, kind, controller, frequency_hz=0.0, amplitude_m=0.0) -> RunOutcome:
+        for o in self.outcomes:
+            s = o.spec
+            if (
+                s.kind == kind
+                and s.controller == controller
+                and (
+                    kind == "linear"
+                    or (
+                        np.isclose(s.frequency_hz, frequency_hz)
+                        and np.isclose(s.amplitude_m, amplitude_m)
+                    )
+                )
+            ):
+                return o
+        raise KeyError(f"no run {kind} {controller} {frequency_hz} {amplitude_m}")
+
+    def result(self, kind: str, controller: str) -> SimulationResult:
+        """The kept signals of a figure run (the 0.5 Hz / 2000 nm sine or the move).
+
+        Parameters
+        ----------
+        kind : str
+            ``"sine"`` or ``"linear"``.
+        controller : Controller or str
+            The controller.
+
+        Returns
+        -------
+        SimulationResult
+            The whole run.
+        """
+        o = self._outcome(kind, controller, 0.5, 2e-6)
+        if o.result is None:  # pragma: no cover - paper_runs keeps these
+            raise KeyError(f"run {kind} {controller} was not kept")
+        return o.result
+
+    def sine_pairs(self) -> list[tuple[float, float, float, float]]:
+        """``(frequency_hz, amplitude_m, pid_nrmse, pid+kf_nrmse)`` over the paper's grid.
+
+        Returns
+        -------
+        list of tuple
+            One per grid point, frequencies outermost.
+        """
+        return [
+            (
+                f,
+                a,
+                self.nrmse("sine", Controller.PID, f, a),
+                self.nrmse("sine", Controller.PID_KF, f, a),
+            )
+            for f in data.SINE_FREQUENCIES_HZ
+            for a in data.SINE_AMPLITUDES_M
+        ]
+
+    def headline(self) -> dict[str, Any]:
+        """The study's headline figures for ``summary.json``.
+
+        Returns
+        -------
+        dict
+            NRMSE at 0.5 Hz / 2000 nm, the linear move's NRMSE per controller and the
+            ratios.
+        """
+        pid = self.nrmse("sine", Controller.PID, 0.5, 2e-6)
+        kf = self.nrmse("sine", Controller.PID_KF, 0.5, 2e-6)
+        lin = {row["controller"]: row["nrmse_percent"] for row in self.linear_rows()}
+        sine_ratios = [pid_ / kf_ for _, _, pid_, kf_ in self.sine_pairs()]
+        return {
+            "sine_0p5hz_2000nm_nrmse_percent": {"pid": pid, "pid+kf": kf},
+            "sine_0p5hz_2000nm_ratio": pid / kf,
+            "sine_ratio_min": min(sine_ratios),
+            "sine_ratio_max": max(sine_ratios),
+            "linear_nrmse_percent": lin,
+            "linear_ratio_constant_r": lin[Controller.PID] / lin[Controller.PID_KF],
+            "linear_ratio_adaptive_r": lin[Controller.PID] / lin[Controller.PID_KF_ADAPTIVE],
+            "all_stable": all(o.stable for o in self.outcomes),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """The study's entries of ``summary.json``: headline, comparison, what was used.
+
+        Returns
+        -------
+        dict
+            JSON-ready; ``"stage"`` is the nominal stage, ``"plant"`` the simulated one.
+        """
+        from .comparison import comparison_rows
+
+        return {
+            **self.headline(),
+            "comparison_with_paper": comparison_rows(self),
+            "sine_metric_window": "periods 2-3 of 3 (the first period is the start-up transient)",
+            "linear_metric_window": "the whole move, rests included",
+            "bandwidth_hz": self.bandwidth_hz,
+            "seed": self.seed,
+            "wall_time_s": self.wall_time_s,
+            "observer": {
+                "constant": self.config.to_dict()["observer"],
+                "adaptive": self.adaptive.to_dict()["observer"],
+            },
+            "controller": {
+                "kp": self.pid.kp,
+                "ki": self.pid.ki,
+                "kd": self.pid.kd,
+                "derivative_cutoff_hz": self.pid.derivative_cutoff_hz,
+            },
+            "stage": self.stage.to_dict(),
+            "plant": self.plant.to_dict(),
+        }
+
+    def save(self, out: Path) -> Section:
+        """Write the figures, ``sine_nrmse.csv`` and ``linear.csv``; return the section.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder to write into (created if missing).
+
+        Returns
+        -------
+        Section
+            The study's part of ``report.html`` (header, comparison, tables, figures).
+        """
+        from .figures import save_paper_figures
+        from .section import paper_section
+
+        out = Path(out)
+        figures = save_paper_figures(self, out)
+        atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
+        atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
+        return paper_section(self, figures)
+
+
+def _run_job(job: tuple) -> RunOutcome:
+    return run_one(*job)
+
+
+def run_paper(
+    stage: Stage | None = None,
+    *,
+    plant: Stage | None = None,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+    bandwidth_hz: float = data.DEFAULT_BANDWIDTH_HZ,
+    seed: int = 0,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    progress: Callable[[RunOutcome], None] | None = None,
+) -> Reproduction:
+    """Run the founding paper's study (24 sine runs, 3 linear-move runs).
+
+    Every run uses the PID ``PID.for_stage(stage, bandwidth_hz)`` and observers built
+    from ``stage`` (the nominal stage), and simulates ``plant``. Sines run for one
+    start-up period plus two evaluated periods; their metrics cover the two evaluated
+    periods. The linear move (10 mm with return, 1 s rests) is evaluated over its whole
+    length. Independent runs go to :func:`~nanostage.parallel.parallel_map`; results do
+    not depend on the number of workers.
+
+    Parameters
+    ----------
+    stage : Stage, optional
+        The nominal stage; ``Stage.default()`` if omitted.
+    plant : Stage, optional
+        The stage simulated; ``stage`` if omitted.
+    config : ObserverConfig, optional
+        Observer tuning with constant R; the paper's if omitted.
+    adaptive : ObserverConfig, optional
+        Observer tuning with velocity-scaled R; the paper's Q and R with
+        ``VelocityScaledR.paper()`` if omitted.
+    bandwidth_hz : float
+        PID crossover (Hz).
+    seed : int
+        Noise seed of every run.
+    workers : int, optional
+        Processes to use; the machine's CPU count if omitted.
+    executor : concurrent.futures.Executor, optional
+        Run there instead (``workers`` is then ignored).
+    progress : callable, optional
+        Called with each :class:`RunOutcome` as it completes.
+
+    Returns
+    -------
+    Reproduction
+        Metrics of every run, the figure runs' signals, and what was used.
+    """
+    stage = Stage.default() if stage is None else stage
+    plant = stage if plant is None else plant
+    config = ObserverConfig.paper() if config is None else config
+    if adaptive is None:
+        adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
+    seed = check.integer("seed", seed, 0, 2**32 - 1)
+    pid, _ = build_controller(Controller.PID, stage, bandwidth_hz)
+    specs = paper_runs()
+    # longest runs first, so the pool ends together
+    order = sorted(range(len(specs)), key=lambda i: -_cost(specs[i]))
+    n_workers = worker_count(workers)
+    t0 = time.perf_counter()
+    if executor is None and n_workers > 1 and can_fork():
+        # compile (or load) the loop here once: the forked workers inherit it
+        simulate(
+            plant,
+            sine(1e-6, 100.0, 0.002, stage.control_rate),
+            pid,
+            config.build(stage.mass, stage.force_constant, stage.control_period),
+        )
+    jobs = [(specs[i], stage, plant, bandwidth_hz, config, adaptive, seed) for i in order]
+    done = parallel_map(_run_job, jobs, executor=executor, workers=n_workers, progress=progress)
+    outcomes: list[RunOutcome | None] = [None] * len(specs)
+    for i, outcome in zip(order, done, strict=True):
+        outcomes[i] = outcome
+    return Reproduction(
+        outcomes=[o for o in outcomes if o is not None],
+        stage=stage,
+        plant=plant,
+        pid=pid,
+        config=config,
+        adaptive=adaptive,
+        bandwidth_hz=bandwidth_hz,
+        seed=seed,
+        wall_time_s=time.perf_counter() - t0,
+    )
+
+
+def _cost(spec: RunSpec) -> float:
+    if spec.kind == "linear":
+        return 60.0
+    return (data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS) / spec.frequency_hz
+
+
+@dataclass(frozen=True)
+class PaperStudy:
+    """The founding paper's study, as ``nanostage reproduce`` runs it (27 steps)."""
+
+    name: str = "paper"
+    steps: int = len(paper_runs())
+
+    def run(self, setup: Setup) -> Reproduction:
+        """Run :func:`run_paper` with the shared setup.
+
+        Parameters
+        ----------
+        setup : Setup
+            Stage, plant, tunings, crossover, seed, workers, progress.
+
+        Returns
+        -------
+        Reproduction
+            The study.
+        """
+        step = setup.progress
+        return run_paper(
+            setup.stage,
+            plant=setup.plant,
+            config=setup.config,
+            adaptive=setup.adaptive,
+            bandwidth_hz=setup.bandwidth_hz,
+            seed=setup.seed,
+            workers=setup.workers,
+            executor=setup.executor,
+            progress=None if step is None else (lambda o: step(o.spec.name)),
+        )

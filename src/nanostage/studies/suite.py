@@ -1,0 +1,179 @@
+"""``nanostage reproduce`` in Python: every study of :data:`STUDIES`, one summary, one report.
+
+:func:`reproduce` runs each study of :data:`STUDIES` with one shared
+:class:`~nanostage.studies._study.Setup` (nominal stage, plant, observer tunings, PID
+crossover, seed, workers), merges their summaries into ``summary.json`` and, with ``out``,
+writes every file: each study's tables and figures (``result.save(out)``), the summary
+and ``report.html`` made of the studies' sections. Adding a study is its folder under
+``studies/`` and one line in :data:`STUDIES`.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from concurrent.futures import Executor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..compensators import ObserverConfig
+from ..io import atomic_write_text, staged_directory
+from ..report.html import Section, write_page
+from ..stage import Stage
+from ._files import nanostage_version
+from ._study import Setup, Study, StudyResult
+from .constant_r import ConstantRStudy
+from .controllers import DEFAULT_BANDWIDTH_HZ
+from .paper import PaperStudy
+
+#: the studies ``nanostage reproduce`` runs, in the order of the report (one line each)
+STUDIES: tuple[Study, ...] = (
+    PaperStudy(),
+    ConstantRStudy(),
+)
+
+TITLE = "nanostage: the founding paper's study, reproduced"
+
+
+@dataclass(frozen=True)
+class Reproduced:
+    """The outcome of :func:`reproduce`: each study's result and the merged summary.
+
+    Parameters
+    ----------
+    results : dict of str to StudyResult
+        By study name (``"paper"``, ``"constant_r"``), in the order of :data:`STUDIES`.
+    summary : dict
+        The contents of ``summary.json``.
+    sections : list of Section
+        The report's sections, filled by :meth:`save`.
+    """
+
+    results: dict[str, StudyResult]
+    summary: dict[str, Any]
+    sections: list[Section] = field(default_factory=list)
+
+    def __getitem__(self, name: str) -> StudyResult:
+        """The result of one study, e.g. ``reproduced["paper"]``."""
+        return self.results[name]
+
+    def save(self, out: Path) -> Path:
+        """Write every file of ``nanostage reproduce`` into ``out``, all or nothing.
+
+        Each study's files (``result.save``), ``summary.json`` and ``report.html``.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            The output folder (created; files already there are replaced).
+
+        Returns
+        -------
+        pathlib.Path
+            ``out``.
+        """
+        with staged_directory(out) as staged:
+            sections = [result.save(staged) for result in self.results.values()]
+            self.sections[:] = sections
+            text = json.dumps(self.summary, indent=2, default=str) + "\n"
+            atomic_write_text(staged / "summary.json", text)
+            meta = f"nanostage {self.summary['nanostage_version']}"
+            write_page(staged / "report.html", TITLE, sections, meta=meta)
+        return Path(out)
+
+
+def progress_steps(studies: tuple[Study, ...] = STUDIES) -> int:
+    """Progress steps :func:`reproduce` reports: the sum over the studies.
+
+    Parameters
+    ----------
+    studies : tuple of Study
+        The studies run.
+
+    Returns
+    -------
+    int
+        The number of progress calls.
+    """
+    return sum(study.steps for study in studies)
+
+
+def reproduce(
+    stage: Stage | None = None,
+    *,
+    plant: Stage | None = None,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ,
+    seed: int = 0,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    progress: Callable[[str], None] | None = None,
+    out: Path | None = None,
+    studies: tuple[Study, ...] = STUDIES,
+) -> Reproduced:
+    """Run the studies of ``nanostage reproduce`` and, with ``out``, write all its files.
+
+    Parameters
+    ----------
+    stage : Stage, optional
+        The nominal stage every controller is designed on; ``Stage.default()`` if omitted.
+    plant : Stage, optional
+        The stage simulated; ``stage`` if omitted.
+    config : ObserverConfig, optional
+        Observer tuning with constant R; the paper's if omitted.
+    adaptive : ObserverConfig, optional
+        Observer tuning with velocity-scaled R; ``config``'s Q and R with the paper's law
+        if omitted.
+    bandwidth_hz : float
+        PID crossover (Hz).
+    seed : int
+        Noise seed of every run.
+    workers : int, optional
+        Processes (:func:`~nanostage.parallel.parallel_map`); the CPU count if omitted.
+    executor : concurrent.futures.Executor, optional
+        Run the simulations there instead of a local pool.
+    progress : callable, optional
+        Called with a short text after each of :func:`progress_steps` steps.
+    out : pathlib.Path, optional
+        Write ``sine_nrmse.csv``, ``linear.csv``, the figures, ``summary.json`` and
+        ``report.html`` there (:meth:`Reproduced.save`).
+    studies : tuple of Study
+        The studies to run; :data:`STUDIES` by default.
+
+    Returns
+    -------
+    Reproduced
+        Every study's result and the summary.
+
+    Examples
+    --------
+    >>> import nanostage
+    >>> rep = nanostage.reproduce(out=Path("reproduction"))  # doctest: +SKIP
+    >>> rep.summary["sine_0p5hz_2000nm_ratio"]  # doctest: +SKIP
+    16.1...
+    """
+    stage = Stage.default() if stage is None else stage
+    config = ObserverConfig.paper() if config is None else config
+    if adaptive is None:
+        adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
+    setup = Setup(
+        stage=stage,
+        plant=stage if plant is None else plant,
+        config=config,
+        adaptive=adaptive,
+        bandwidth_hz=bandwidth_hz,
+        seed=seed,
+        workers=workers,
+        executor=executor,
+        progress=progress,
+    )
+    results = {study.name: study.run(setup) for study in studies}
+    summary: dict[str, Any] = {"nanostage_version": nanostage_version()}
+    for result in results.values():
+        summary.update(result.summary())
+    reproduced = Reproduced(results, summary)
+    if out is not None:
+        reproduced.save(out)
+    return reproduced
