@@ -28,8 +28,8 @@ def _velocity(n: int) -> np.ndarray:
 
 def measure(n: int) -> dict[str, float]:
     """Seconds per step of ``response`` for each default model, best of three."""
-    from nanostage.experiments import default_models
     from nanostage.friction import response
+    from nanostage.studies.friction_tour import default_models
 
     v = _velocity(n)
     out = {}

@@ -31,7 +31,7 @@ def command_time(env: dict[str, str], out: str) -> float:
 
 
 def main() -> None:
-    from nanostage.experiments.reproduce import reproduce
+    from nanostage.studies.paper import run_paper as reproduce
 
     with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
         env = dict(os.environ, NUMBA_CACHE_DIR=cache)

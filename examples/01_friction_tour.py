@@ -14,7 +14,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from nanostage.experiments import friction_tour
+from nanostage.studies.friction_tour import friction_tour
 
 
 def main(out: str = "friction_tour.png") -> None:

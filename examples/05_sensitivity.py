@@ -11,8 +11,8 @@ Run: ``python examples/05_sensitivity.py``
 from __future__ import annotations
 
 from nanostage import PID, KalmanFrictionObserver, Stage, simulate, sine
-from nanostage.experiments.paper import DEFAULT_BANDWIDTH_HZ
 from nanostage.friction import GMS
+from nanostage.studies import DEFAULT_BANDWIDTH_HZ
 
 
 def friction(scale: float = 1.0, presliding_distance: float = 2e-6) -> GMS:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import enum
 import importlib
 import inspect
 import subprocess
@@ -24,7 +25,12 @@ PUBLIC_MODULES = [
     "nanostage.compensators",
     "nanostage.sim",
     "nanostage.io",
-    "nanostage.experiments",
+    "nanostage.parallel",
+    "nanostage.studies",
+    "nanostage.studies.paper",
+    "nanostage.studies.constant_r",
+    "nanostage.studies.friction_tour",
+    "nanostage.studies.tune",
 ]
 
 
@@ -57,10 +63,11 @@ def _public_names() -> list[str]:
 @pytest.mark.parametrize("name", _public_names())
 def test_public_name_has_a_numpydoc_docstring(name):
     errors = [(code, msg) for code, msg in validate(name)["errors"] if code in REQUIRED]
+    obj = _resolve(name)
     if name.rsplit(".", 1)[-1] in {"pack", "n_states", "initial_state"} or isinstance(
-        _resolve(name), property
+        obj, property | enum.EnumType
     ):
-        # properties and one-line accessors: a summary suffices
+        # properties, one-line accessors and enums (their members say it): a summary suffices
         errors = [(c, m) for c, m in errors if c in {"GL08", "SS01"}]
     assert not errors, f"{name}: {errors}"
 

@@ -11,8 +11,9 @@ import pytest
 from scipy import signal
 
 from nanostage import PID, KalmanFrictionObserver, Stage, VelocityScaledR, simulate
-from nanostage.experiments.constant_r import (
-    CONTROLLERS,
+from nanostage.friction import GMS
+from nanostage.studies import Controller
+from nanostage.studies.constant_r import (
     FIGURE_NAME,
     Condition,
     constant_r_study,
@@ -24,7 +25,9 @@ from nanostage.experiments.constant_r import (
     sliding_loop_poles,
     stribeck_at_cruise,
 )
-from nanostage.friction import GMS
+from nanostage.studies.constant_r.figures import study_html
+
+CONTROLLERS = tuple(Controller)
 
 # 1.5 mm instead of 2 mm: 1.45 s of cruise, about 0.04 s per run
 DISTANCE = 1.5e-3
@@ -149,15 +152,17 @@ def test_the_most_telling_condition_is_chosen_by_ratio_when_none_is_marked():
 
 
 def test_figure_and_html(study, tmp_path):
-    paths = study.save_figures(tmp_path)
-    assert list(paths) == [FIGURE_NAME]
-    assert paths[FIGURE_NAME].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    text = study.to_html()
+    section = study.save(tmp_path)
+    assert [f.name for f in section.figures] == [FIGURE_NAME]
+    assert section.figures[0].path == tmp_path / f"{FIGURE_NAME}.png"
+    assert section.figures[0].path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    text = section.body
+    assert text == study_html(study)
     assert text.count("<tr>") == 1 + len(study.rows())
     assert "&lt;" not in text  # nothing to escape in the default labels ...
     odd = Condition("a<b", "x & y")
     s = constant_r_study(conditions=[odd], distance=1e-3)
-    assert "a&lt;b" in s.to_html() and "x &amp; y" in s.to_html()  # ... but escaped
+    assert "a&lt;b" in study_html(s) and "x &amp; y" in study_html(s)  # ... but escaped
 
 
 def test_bad_arguments_are_refused():
@@ -310,4 +315,4 @@ def test_a_condition_the_stage_cannot_be_tuned_for_is_skipped_not_fatal():
     skipped = [o for o in study.outcomes if o.reason.startswith("skipped")]
     assert skipped and all(o.label.startswith("delay") and not o.stable for o in skipped)
     assert study.kept  # the telling condition falls back to one that ran
-    assert "skipped" in study.to_html()
+    assert "skipped" in study_html(study)

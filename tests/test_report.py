@@ -1,11 +1,11 @@
 """Figures and HTML report of ``nanostage reproduce``; the verdict rules of the comparison.
 
-The study runs once (``reproduce(workers=1)``, ~2 s). The figures are drawn with the
+The study runs once (``run_paper(workers=1)``, ~2 s). The figures are drawn with the
 closed-loop kernel replaced by a function that fails, which proves that plotting never
 simulates. The verdict rules are checked on the study and on synthetic rows built to hit
 each verdict; the expected verdicts follow from the rules documented in
-:mod:`nanostage.report.html` (factor 1.5 / 3 for numbers, all / at least half of the cases
-for claims), not from the study's numbers.
+:mod:`nanostage.studies.paper.comparison` (factor 1.5 / 3 for numbers, all / at least half
+of the cases for claims), not from the study's numbers.
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ import pytest
 from numpydoc.validate import validate
 
 import nanostage
-from nanostage.experiments import paper
-from nanostage.experiments.paper import PAPER_RESULTS, PaperResult
-from nanostage.experiments.reproduce import reproduce
-from nanostage.report import html as report_html
-from nanostage.report.html import (
+from nanostage.report.html import Section, write_page
+from nanostage.studies import Controller
+from nanostage.studies.paper import comparison, run_paper
+from nanostage.studies.paper import data as paper
+from nanostage.studies.paper.comparison import (
     NOT_EVALUATED,
     NOT_REPRODUCED,
     PARTLY,
@@ -37,9 +37,10 @@ from nanostage.report.html import (
     comparison_rows,
     share_verdict,
     value_verdict,
-    write_report,
 )
-from nanostage.report.paper_figures import CAPTIONS, FIGURE_NAMES, save_paper_figures
+from nanostage.studies.paper.data import PAPER_RESULTS, PaperResult
+from nanostage.studies.paper.figures import CAPTIONS, FIGURE_NAMES, save_paper_figures
+from nanostage.studies.paper.section import paper_section
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 VERDICTS = {REPRODUCED, PARTLY, NOT_REPRODUCED, NOT_EVALUATED}
@@ -48,7 +49,7 @@ VERDICTS = {REPRODUCED, PARTLY, NOT_REPRODUCED, NOT_EVALUATED}
 # -- fixtures ----------------------------------------------------------------------------
 @pytest.fixture(scope="module")
 def rep():
-    return reproduce(workers=1)
+    return run_paper(workers=1)
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +70,11 @@ def drawn(rep, tmp_path_factory):
 @pytest.fixture(scope="module")
 def report(rep, drawn):
     figures, *_, out = drawn
-    notes = ["Calibration: <script>alert(1)</script> & friends"]
-    extra = [("Constant R <at speed>", '<p id="extra-body">extra &amp; raw</p>')]
-    path = write_report(rep, figures, out / "report.html", notes=notes, extra_sections=extra)
+    notes = Section.from_text("Notes", ["Calibration: <script>alert(1)</script> & friends"])
+    extra = Section("Constant R <at speed>", '<p id="extra-body">extra &amp; raw</p>')
+    sections = [paper_section(rep, figures), notes, extra]
+    meta = f"nanostage {nanostage.__version__}"
+    path = write_page(out / "report.html", "nanostage report", sections, meta=meta)
     return path, path.read_text(encoding="utf-8")
 
 
@@ -170,7 +173,7 @@ def test_report_tables_hold_every_run(rep, report):
     assert len(tables["linear-table"]) == 3
     assert all(len(r) == 6 for r in tables["sine-table"])
     controllers = [r[0] for r in tables["linear-table"]]
-    assert controllers == list(paper.CONTROLLERS)
+    assert controllers == list(Controller)
     # the table shows the study's numbers (4 significant digits)
     first = rep.sine_rows()[0]
     assert float(tables["sine-table"][0][3]) == pytest.approx(first["nrmse_percent"], rel=1e-3)
@@ -212,7 +215,7 @@ def test_report_refuses_an_image_it_cannot_embed(rep, tmp_path):
     bad = tmp_path / "figure.bmp"
     bad.write_bytes(b"BM")
     with pytest.raises(ValueError, match=r"cannot embed figure\.bmp"):
-        write_report(rep, {"x": bad}, tmp_path / "r.html")
+        write_page(tmp_path / "r.html", "t", [paper_section(rep, {"x": bad})])
     assert not (tmp_path / "r.html").exists()
 
 
@@ -258,7 +261,7 @@ def test_comparison_rows_follow_the_rules_on_the_study(rep):
         / min(grid[(f, a)] for f in paper.SINE_FREQUENCIES_HZ)
         for a in amps
     ]
-    flat = sum(s < report_html.FLAT_RATIO for s in spread)
+    flat = sum(s < comparison.FLAT_RATIO for s in spread)
     assert rows["trend_pid_frequency"]["verdict"] == share_verdict(flat, len(spread))
     assert rows["trend_pid_frequency"]["ours"] == pytest.approx(max(spread), rel=1e-12)
 
@@ -456,17 +459,21 @@ def test_an_unstable_headline_run_is_not_reproduced_and_stays_valid_json():
 @pytest.mark.parametrize(
     "name",
     [
-        "nanostage.report.paper_figures.save_paper_figures",
-        "nanostage.report.paper_figures.fig_trajectory",
-        "nanostage.report.paper_figures.fig_sine",
-        "nanostage.report.paper_figures.fig_nrmse",
-        "nanostage.report.paper_figures.fig_linear",
-        "nanostage.report.paper_figures.fig_friction_sine",
-        "nanostage.report.paper_figures.fig_friction_linear",
-        "nanostage.report.html.write_report",
-        "nanostage.report.html.comparison_rows",
-        "nanostage.report.html.value_verdict",
-        "nanostage.report.html.share_verdict",
+        "nanostage.studies.paper.figures.save_paper_figures",
+        "nanostage.studies.paper.figures.fig_trajectory",
+        "nanostage.studies.paper.figures.fig_sine",
+        "nanostage.studies.paper.figures.fig_nrmse",
+        "nanostage.studies.paper.figures.fig_linear",
+        "nanostage.studies.paper.figures.fig_friction_sine",
+        "nanostage.studies.paper.figures.fig_friction_linear",
+        "nanostage.studies.paper.section.paper_section",
+        "nanostage.report.html.write_page",
+        "nanostage.report.html.figure_html",
+        "nanostage.report.plotting.new_figure",
+        "nanostage.report.plotting.save_png",
+        "nanostage.studies.paper.comparison.comparison_rows",
+        "nanostage.studies.paper.comparison.value_verdict",
+        "nanostage.studies.paper.comparison.share_verdict",
     ],
 )
 def test_public_functions_have_numpydoc_docstrings(name):
@@ -477,7 +484,7 @@ def test_public_functions_have_numpydoc_docstrings(name):
 
 def test_error_axis_limits_cover_the_metric_windows(rep):
     # Figs. 4-5 share one limit: the larger of the two runs' peak errors in the window
-    from nanostage.report.paper_figures import _error_limit
+    from nanostage.studies.paper.figures import _error_limit
 
     runs = [(rep.result("sine", c), 2.0) for c in ("pid", "pid+kf")]
     peaks = [rep._outcome("sine", c, 0.5, 2e-6).peak_error_nm for c in ("pid", "pid+kf")]

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from nanostage.cli import main
-from nanostage.experiments.reproduce import paper_runs, reproduce
+from nanostage.studies.paper import paper_runs, run_paper
 
 SINE_COLUMNS = [
     "frequency_hz",
@@ -88,8 +88,8 @@ def test_figures_report_and_summary(out):
 
 def test_same_seed_same_results_whatever_the_workers():
     # bit for bit: the run order and the number of processes change nothing
-    a = reproduce(workers=1)
-    b = reproduce(workers=2)
+    a = run_paper(workers=1)
+    b = run_paper(workers=2)
     for x, y in zip(a.outcomes, b.outcomes, strict=True):
         assert x.spec == y.spec
         assert x.nrmse_percent == y.nrmse_percent and x.peak_error_nm == y.peak_error_nm
@@ -98,6 +98,52 @@ def test_same_seed_same_results_whatever_the_workers():
         a.result("linear", "pid+kf").measured_position,
         b.result("linear", "pid+kf").measured_position,
     )
+
+
+def test_an_executor_gives_the_same_results_as_the_local_pool():
+    # parallel_map takes any concurrent.futures.Executor (a Dask client's on a cluster)
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(2) as pool:
+        a = run_paper(executor=pool)
+    b = run_paper(workers=1)
+    assert [o.nrmse_percent for o in a.outcomes] == [o.nrmse_percent for o in b.outcomes]
+
+
+def test_python_reproduce_writes_what_the_cli_writes(out, tmp_path):
+    import nanostage
+
+    dest = tmp_path / "py"
+    done = nanostage.reproduce(out=dest)
+    for name in ("sine_nrmse.csv", "linear.csv"):
+        assert (dest / name).read_bytes() == (out / name).read_bytes(), name
+    assert sorted(p.name for p in dest.iterdir()) == sorted(p.name for p in out.iterdir())
+    cli = json.loads((out / "summary.json").read_text())
+    py = json.loads((dest / "summary.json").read_text())
+    assert {k: v for k, v in py.items() if k != "wall_time_s"} == {
+        k: v for k, v in cli.items() if k != "wall_time_s"
+    }
+    assert py == json.loads(json.dumps(done.summary, default=str))
+
+
+def test_plant_is_simulated_and_the_controller_built_on_the_stage(tmp_path):
+    # a heavier plant than the nominal stage: the PID is the nominal one, the runs differ
+    from nanostage import Stage
+
+    nominal = Stage.default()
+    heavy = nominal.replace(mass=1.5 * nominal.mass)
+    plant_file = tmp_path / "plant.toml"
+    heavy.to_toml(plant_file)
+    dest = tmp_path / "plant-run"
+    assert (
+        main(["reproduce", "--plant", str(plant_file), "--workers", "1", "--out", str(dest)]) == 0
+    )
+    summary = json.loads((dest / "summary.json").read_text())
+    assert summary["stage"] == json.loads(json.dumps(nominal.to_dict()))
+    assert summary["plant"]["mass"] == heavy.mass
+    rep = run_paper(nominal, workers=1)
+    assert summary["controller"]["kp"] == rep.pid.kp
+    assert summary["sine_0p5hz_2000nm_nrmse_percent"]["pid"] != rep.nrmse("sine", "pid", 0.5, 2e-6)
 
 
 def _cli(*args):
@@ -138,12 +184,12 @@ def test_missing_observer_config_and_unwritable_out_exit_2(tmp_path):
 
 
 def test_a_run_failing_half_way_leaves_nothing_under_the_final_name(tmp_path, monkeypatch):
-    import nanostage.report.html as report_html
+    import nanostage.studies.suite as suite
 
     def boom(*args, **kwargs):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(report_html, "write_report", boom)
+    monkeypatch.setattr(suite, "write_page", boom)
     dest = tmp_path / "half"
     assert main(["reproduce", "--workers", "1", "--out", str(dest)]) == 2
     assert not dest.exists()

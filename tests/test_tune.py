@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nanostage.compensators import ConstantR, ObserverConfig, VelocityScaledR
-from nanostage.experiments.tune import UNSTABLE_PENALTY, _decode, tune, tuning_runs
+from nanostage.studies.tune.search import UNSTABLE_PENALTY, _decode, tune, tuning_runs
 
 
 @pytest.fixture(scope="module")
@@ -71,12 +71,12 @@ def test_runs_per_set():
 
 
 def test_unstable_candidate_scores_the_penalty():
-    from nanostage import PID, Stage
-    from nanostage.experiments.tune import _score
+    from nanostage import Stage
+    from nanostage.studies.tune.search import _score
 
     stage = Stage.default().replace(current_limit=0.01)  # cannot beat the friction
     spec = tuning_runs(["sine-grid"])[-1]
-    value, ok = _score((spec, stage, PID.for_stage(stage), ObserverConfig.paper(), 0))
+    value, ok = _score((spec, stage, stage, 80.0, ObserverConfig.paper(), 0))
     assert not ok and value == UNSTABLE_PENALTY
 
 
@@ -88,7 +88,7 @@ def test_bad_arguments_name_the_argument():
 
 
 def test_parameters_on_the_edge_of_the_search_box_are_reported():
-    from nanostage.experiments.tune import Q_DECADES, _at_bounds
+    from nanostage.studies.tune.search import Q_DECADES, _at_bounds
 
     start = ObserverConfig.paper(adaptive=True)
     edge = _decode(np.array([Q_DECADES, 0.0, -Q_DECADES, 1.0, -2.0, 0.5]), start, True)

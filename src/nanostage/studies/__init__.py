@@ -6,7 +6,7 @@
 :data:`~nanostage.studies.suite.STUDIES` lists the ones ``nanostage reproduce`` runs.
 """
 
-from ._study import Setup, Study, StudyResult
+from ._study import Setup, Study, StudyResult  # noqa: F401 - the protocol, see _study
 from .controllers import DEFAULT_BANDWIDTH_HZ, Controller, build_controller
 from .suite import STUDIES, Reproduced, progress_steps, reproduce
 
@@ -16,8 +16,6 @@ __all__ = [
     "Controller",
     "Reproduced",
     "Setup",
-    "Study",
-    "StudyResult",
     "build_controller",
     "progress_steps",
     "reproduce",

@@ -4,17 +4,37 @@ from __future__ import annotations
 
 import html
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from ...report.html import Figure, Section
 from ...report.plotting import envelope
+from ...sim import SimulationResult
 from ..controllers import Controller
-from .cruise import CRUISE_FRACTION
+from .conditions import Condition
+from .cruise import CRUISE_FRACTION, CruiseOutcome
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .study import ConstantRResult
+
+class CruiseStudyView(Protocol):
+    """What the figure and the section read from the study (a
+    :class:`~nanostage.studies.constant_r.study.ConstantRResult`)."""
+
+    conditions: tuple[Condition, ...]
+    telling: str
+    kept: dict[str, SimulationResult]
+    kept_cruise: np.ndarray
+    seed: int
+    distance: float
+
+    def outcome(self, label: str, controller: str) -> CruiseOutcome:
+        """The outcome of one condition and controller."""
+        ...
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One row per run."""
+        ...
+
 
 #: name of the figure written by :func:`constant_r_section`
 FIGURE_NAME = "constant_r_study"
@@ -26,12 +46,12 @@ CAPTION = (
 TITLE = "Constant R at speed"
 
 
-def study_html(study: ConstantRResult) -> str:
+def study_html(study: CruiseStudyView) -> str:
     """The study's rows as a self-contained, escaped HTML fragment.
 
     Parameters
     ----------
-    study : ConstantRResult
+    study : CruiseStudyView
         The finished study.
 
     Returns
@@ -70,12 +90,12 @@ def study_html(study: ConstantRResult) -> str:
     )
 
 
-def plot_constant_r(study: ConstantRResult, path: str | Path | None = None):
+def plot_constant_r(study: CruiseStudyView, path: str | Path | None = None):
     """(a) Cruise-phase error of the telling condition; (b) cruise RMS per condition.
 
     Parameters
     ----------
-    study : ConstantRResult
+    study : CruiseStudyView
         The computed study.
     path : str or pathlib.Path, optional
         Save the figure there (PNG at 120 dpi).
@@ -137,12 +157,12 @@ def plot_constant_r(study: ConstantRResult, path: str | Path | None = None):
     return fig
 
 
-def constant_r_section(study: ConstantRResult, out: Path) -> Section:
+def constant_r_section(study: CruiseStudyView, out: Path) -> Section:
     """Write ``constant_r_study.png`` into ``out``; the table and the figure as a section.
 
     Parameters
     ----------
-    study : ConstantRResult
+    study : CruiseStudyView
         The computed study.
     out : pathlib.Path
         Folder (created if missing).

@@ -317,6 +317,13 @@ class ConstantRStudy:
 
     It uses the paper's observer tuning whatever ``--observer-config`` says: its
     conditions scale the paper's R.
+
+    Parameters
+    ----------
+    name : str
+        Key of its result.
+    steps : int
+        Progress steps it reports.
     """
 
     name: str = "constant_r"

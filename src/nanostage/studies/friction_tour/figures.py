@@ -2,18 +2,26 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .tour import FrictionTour
+import numpy as np
 
 
-def plot_friction_tour(tour: FrictionTour):
+class TourView(Protocol):
+    """What the figure reads from a :class:`~nanostage.studies.friction_tour.FrictionTour`."""
+
+    velocity: np.ndarray
+    steady: dict[str, np.ndarray]
+    displacement: np.ndarray
+    hysteresis: dict[str, np.ndarray]
+
+
+def plot_friction_tour(tour: TourView):
     """Steady-state friction curves beside the pre-sliding hysteresis loops.
 
     Parameters
     ----------
-    tour : FrictionTour
+    tour : FrictionTour or TourView
         The computed tour.
 
     Returns

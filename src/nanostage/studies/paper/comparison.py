@@ -39,15 +39,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from ..controllers import Controller
 from .data import PAPER_RESULTS, PaperResult
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .study import Reproduction
+from .runs import StudyView
 
 #: a number is reproduced within this factor of the paper's, either way
 VALUE_FACTOR = 1.5
@@ -386,13 +384,13 @@ def _constant_r_row(result: PaperResult, linear: dict[str, dict]) -> dict[str, A
 
 
 def comparison_rows(
-    rep: Reproduction, paper_results: Sequence[PaperResult] = PAPER_RESULTS
+    rep: StudyView, paper_results: Sequence[PaperResult] = PAPER_RESULTS
 ) -> list[dict[str, Any]]:
     """Our results beside the paper's, each with a verdict by the module's documented rules.
 
     Parameters
     ----------
-    rep : Reproduction
+    rep : StudyView
         The study; only its ``sine_rows()`` and ``linear_rows()`` are read.
     paper_results : sequence of PaperResult
         The paper's reported figures, by key (see

@@ -21,11 +21,10 @@ from ...parallel import parallel_map
 from ...report.plotting import envelope, new_figure, plot_tracking, save_png
 from ...trajectory import Trajectory
 from ..controllers import Controller
-from .runs import RunOutcome, linear_move, metric_start
+from .runs import RunOutcome, StudyView, linear_move, metric_start
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...sim import SimulationResult
-    from .study import Reproduction
 
 NM = 1e9  # m -> nm
 MN = 1e3  # N -> mN
@@ -81,7 +80,7 @@ _LABELS = {
 }
 
 
-def _kept(rep: Reproduction, kind: str, controller: str) -> RunOutcome:
+def _kept(rep: StudyView, kind: str, controller: str) -> RunOutcome:
     """The outcome whose signals were kept for a figure."""
     for o in rep.outcomes:
         if o.result is not None and o.spec.kind == kind and o.spec.controller == controller:
@@ -366,7 +365,7 @@ def _draw(job: tuple[Callable[..., Path], tuple]) -> Path:
 
 
 def save_paper_figures(
-    rep: Reproduction, out_dir: Path, workers: int | None = None
+    rep: StudyView, out_dir: Path, workers: int | None = None
 ) -> dict[str, Path]:
     """Write the counterparts of the founding paper's Figs. 3 to 12 as PNGs.
 
@@ -377,7 +376,7 @@ def save_paper_figures(
 
     Parameters
     ----------
-    rep : Reproduction
+    rep : StudyView
         The study, from :func:`~nanostage.studies.paper.study.run_paper`.
     out_dir : pathlib.Path
         Folder to write into (created if missing).

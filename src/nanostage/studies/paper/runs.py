@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from ...compensators import ObserverConfig
+from ...control import PID
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
 from ...trajectory import Trajectory, point_to_point, sine
@@ -93,7 +95,18 @@ def linear_move(rate: float) -> Trajectory:
 
 
 def metric_start(spec: RunSpec) -> float:
-    """Start of the metric window (s): after the sine's start-up periods; 0 for the move."""
+    """Start of the metric window (s): after the sine's start-up periods; 0 for the move.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+
+    Returns
+    -------
+    float
+        Seconds from the start of the run.
+    """
     if spec.kind == "sine":
         return data.SINE_STARTUP_PERIODS / spec.frequency_hz
     return 0.0
@@ -184,3 +197,29 @@ def run_one(
         reason=result.reason,
         result=result if spec.keep else None,
     )
+
+
+class StudyView(Protocol):
+    """What the figures, the comparison and the report section read from the study.
+
+    :class:`~nanostage.studies.paper.study.Reproduction` has all of it; the comparison
+    reads only the two row methods.
+    """
+
+    outcomes: list[RunOutcome]
+    stage: Stage
+    plant: Stage
+    pid: PID
+    config: ObserverConfig
+    adaptive: ObserverConfig
+    bandwidth_hz: float
+    seed: int
+    wall_time_s: float
+
+    def sine_rows(self) -> list[dict[str, Any]]:
+        """Rows of ``sine_nrmse.csv``."""
+        ...
+
+    def linear_rows(self) -> list[dict[str, Any]]:
+        """Rows of ``linear.csv``."""
+        ...

@@ -13,10 +13,10 @@ from . import data
 from .comparison import PARTLY_FACTOR, VALUE_FACTOR, _fmt, comparison_rows
 from .data import PAPER_RESULTS, PaperResult
 from .figures import CAPTIONS
+from .runs import StudyView
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...stage import Stage
-    from .study import Reproduction
 
 TITLE = "The founding paper's study, reproduced"
 
@@ -105,7 +105,7 @@ def _stage_items(s: Stage) -> list[tuple[str, str]]:
     return items
 
 
-def _header(rep: Reproduction) -> str:
+def _header(rep: StudyView) -> str:
     p = rep.pid
     pid_items = [
         ("bandwidth (crossover)", f"{rep.bandwidth_hz:g} Hz"),
@@ -163,7 +163,7 @@ def _comparison_table(rows: Sequence[dict[str, Any]]) -> str:
     return table("comparison-table", header, body)
 
 
-def _sine_table(rep: Reproduction) -> str:
+def _sine_table(rep: StudyView) -> str:
     body = [
         [
             (_num(r["frequency_hz"]), "num"),
@@ -179,7 +179,7 @@ def _sine_table(rep: Reproduction) -> str:
     return table("sine-table", header, body)
 
 
-def _linear_table(rep: Reproduction) -> str:
+def _linear_table(rep: StudyView) -> str:
     body = [
         [
             (escape(r["controller"]), ""),
@@ -195,7 +195,7 @@ def _linear_table(rep: Reproduction) -> str:
 
 
 def paper_section(
-    rep: Reproduction,
+    rep: StudyView,
     figures: Mapping[str, Path],
     paper_results: Sequence[PaperResult] = PAPER_RESULTS,
 ) -> Section:
@@ -203,7 +203,7 @@ def paper_section(
 
     Parameters
     ----------
-    rep : Reproduction
+    rep : StudyView
         The study.
     figures : mapping of str to pathlib.Path
         Figure name to image file, e.g. from

@@ -368,7 +368,15 @@ def _cost(spec: RunSpec) -> float:
 
 @dataclass(frozen=True)
 class PaperStudy:
-    """The founding paper's study, as ``nanostage reproduce`` runs it (27 steps)."""
+    """The founding paper's study, as ``nanostage reproduce`` runs it.
+
+    Parameters
+    ----------
+    name : str
+        Key of its result and its summary entries.
+    steps : int
+        Progress steps it reports (one per run).
+    """
 
     name: str = "paper"
     steps: int = len(paper_runs())

@@ -2,19 +2,31 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .search import TuneResult
+from typing import Protocol
 
 
-def plot_convergence(result: TuneResult):
+class Candidate(Protocol):
+    """One evaluation of the search (:class:`~nanostage.studies.tune.Evaluation`)."""
+
+    mean_nrmse_percent: float
+    stable: bool
+
+
+class SearchView(Protocol):
+    """What the figure reads from a :class:`~nanostage.studies.tune.TuneResult`."""
+
+    history: Sequence[Candidate]
+    trajectories: tuple[str, ...]
+
+
+def plot_convergence(result: SearchView):
     """Objective of every candidate and the best so far, over the evaluations.
 
     Parameters
     ----------
-    result : TuneResult
+    result : TuneResult or SearchView
         A finished search.
 
     Returns
@@ -42,12 +54,12 @@ def plot_convergence(result: TuneResult):
     return fig
 
 
-def save_convergence(result: TuneResult, path: Path) -> Path:
+def save_convergence(result: SearchView, path: Path) -> Path:
     """Write :func:`plot_convergence` as a PNG (110 dpi) and close the figure.
 
     Parameters
     ----------
-    result : TuneResult
+    result : TuneResult or SearchView
         A finished search.
     path : pathlib.Path
         Destination PNG.
