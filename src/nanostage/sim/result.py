@@ -237,6 +237,6 @@ class SimulationResult:
         matplotlib.figure.Figure
             The figure.
         """
-        from ..report.plotting import plot_tracking
+        from .plot import plot_tracking
 
         return plot_tracking(self, axes)

@@ -9,8 +9,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from ...report.html import Figure, Section
-from ...report.plotting import envelope
 from ...sim import SimulationResult
+from ...sim.plot import envelope
 from ..controllers import Controller
 from .conditions import Condition
 from .cruise import CRUISE_FRACTION, CruiseOutcome

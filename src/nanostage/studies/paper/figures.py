@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ...parallel import parallel_map
-from ...report.plotting import envelope, new_figure, plot_tracking, save_png
+from ...report.plotting import new_figure, save_png
+from ...sim.plot import envelope, plot_tracking
 from ...trajectory import Trajectory
 from ..controllers import Controller
 from .runs import RunOutcome, StudyView, linear_move, metric_start

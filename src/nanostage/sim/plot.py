@@ -1,0 +1,78 @@
+"""Drawing one closed-loop run: the tracking plot and min/max thinning of long traces.
+
+Plotting only: both functions draw from the arrays they are handed and compute no physics.
+"""
+
+from __future__ import annotations
+
+
+def envelope(t, y, max_points: int = 4000):
+    """Thin a long time series for plotting, keeping every extreme.
+
+    The samples are cut into ``max_points // 2`` equal runs; each run keeps its minimum
+    and its maximum, in time order, so peaks survive exactly and the drawn envelope is
+    the one of the full signal.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Time and values, same length.
+    max_points : int
+        Most points returned (>= 4).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        The thinned ``(t, y)``; the inputs themselves when already short enough.
+    """
+    import numpy as np
+
+    t = np.asarray(t)
+    y = np.asarray(y)
+    if y.size <= max_points:
+        return t, y
+    runs = max(2, max_points // 2)
+    size = y.size // runs
+    body = y[: runs * size].reshape(runs, size)
+    base = np.arange(runs) * size
+    lo = base + body.argmin(axis=1)
+    hi = base + body.argmax(axis=1)
+    index = np.sort(np.concatenate((lo, hi, np.arange(runs * size, y.size))))
+    return t[index], y[index]
+
+
+def plot_tracking(result, axes=None):
+    """Reference and measured position over time, and the tracking error below.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A closed-loop run.
+    axes : sequence of matplotlib.axes.Axes, optional
+        Two axes to draw into; a new figure if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5), constrained_layout=True)
+    else:
+        fig = axes[0].figure
+    ax_x, ax_e = axes
+    ax_x.plot(*envelope(result.t, result.reference * 1e9), "k--", lw=1, label="reference")
+    ax_x.plot(*envelope(result.t, result.measured_position * 1e9), lw=1, label="position")
+    ax_x.set_ylabel("position (nm)")
+    ax_x.legend(loc="upper right", fontsize=8)
+    ax_x.grid(alpha=0.3)
+    ax_e.plot(*envelope(result.t, result.error * 1e9), lw=0.8, color="C3")
+    ax_e.set_ylabel("error (nm)")
+    ax_e.set_xlabel("time (s)")
+    ax_e.grid(alpha=0.3)
+    title = result.metadata.get("label", "")
+    if title:
+        ax_x.set_title(title)
+    return fig
