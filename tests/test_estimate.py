@@ -17,7 +17,8 @@ import pytest
 
 from nanostage import estimate as estimate_fn
 from nanostage.cli import main
-from nanostage.estimate import position_noise_std, position_resolution, tune_observer
+from nanostage.estimate import tune_observer
+from nanostage.identify._log_stats import position_noise_std, position_resolution
 from nanostage.io import Log, load_log
 
 

@@ -23,12 +23,11 @@ from . import _validate as check
 from .compensators.config import ObserverConfig
 from .compensators.kalman import KalmanFrictionObserver
 from .compensators.smoother import SmootherResult, kalman_filter, rts_smoother
+from .identify._log_stats import position_noise_std, position_resolution, resolve_force_constant
 from .io import Log, atomic_write_text
 
 # search range of the friction random-walk variance, relative to the drive-force variance
 _QF_RANGE = (1e-10, 1e2)
-# quantised if the position steps are whole multiples of the step to this share of it
-_QUANT_TOL = 1e-3
 # innovations of the start-up left out of the likelihood: with the broad prior the first
 # few samples pin down x, v and F, and their innovations measure the prior, not the model
 STARTUP_SAMPLES = 10
@@ -83,61 +82,6 @@ class ObserverTuning:
             "log_likelihood": self.log_likelihood,
             "q_f_at_search_bound": self.at_bound,
         }
-
-
-def position_resolution(position: np.ndarray) -> float:
-    """Quantisation step of a position record (m), 0 if it is not quantised.
-
-    The step is the smallest non-zero sample-to-sample change; the record counts as
-    quantised when every change is a whole multiple of it (to 1e-3 of the step).
-
-    Parameters
-    ----------
-    position : array_like
-        Position samples (m).
-
-    Returns
-    -------
-    float
-        The step ``q`` (m), or 0.
-    """
-    x = check.array_1d("position", position, min_length=2)
-    dx = np.abs(np.diff(x))
-    span = float(np.ptp(x))
-    moving = dx[dx > 1e-12 * max(span, np.finfo(float).tiny)]
-    if moving.size == 0:
-        return 0.0
-    q = float(moving.min())
-    ratio = moving / q
-    if np.max(np.abs(ratio - np.round(ratio))) > _QUANT_TOL:
-        return 0.0
-    return q
-
-
-def position_noise_std(position: np.ndarray) -> float:
-    """Standard deviation of white position noise, from fourth differences (m).
-
-    For white noise of variance ``s^2`` the fourth difference has variance
-    ``C(8, 4) s^2 = 70 s^2``. The motion contributes its fourth derivative times
-    ``T^4``, i.e. ``(w T)^4`` times its amplitude at frequency ``w``: 1e-8 of it at a
-    sixtieth of the sample rate, where a third difference would leave 1e-6, as much as
-    nanometre noise on a centimetre stroke. Bursts (jerk at acceleration switches) are
-    discounted by the robust scale ``1.4826 MAD``.
-
-    Parameters
-    ----------
-    position : array_like
-        Position samples (m), at least 5.
-
-    Returns
-    -------
-    float
-        ``1.4826 MAD(diff(x, 4)) / sqrt(70)``.
-    """
-    x = check.array_1d("position", position, min_length=5)
-    d4 = np.diff(x, 4)
-    mad = float(np.median(np.abs(d4 - np.median(d4))))
-    return 1.4826 * mad / math.sqrt(70.0)
 
 
 def _prior(log: Log, force_constant: float, R: float) -> tuple[np.ndarray, np.ndarray]:
@@ -504,19 +448,6 @@ class FrictionEstimate:
         return plot_estimate(self)
 
 
-def _force_constant(log: Log, force_constant: float | None) -> float:
-    if log.input_kind == "force":
-        if force_constant not in (None, 1.0):
-            raise ValueError(
-                "force_constant applies to a current log; this log's input is a force "
-                f"(leave it out or give 1), got {force_constant!r}"
-            )
-        return 1.0
-    if force_constant is None:
-        raise ValueError("force_constant (N/A) is required for a log of motor current")
-    return check.positive("force_constant", force_constant, "N/A")
-
-
 def estimate(
     log: Log,
     mass: float,
@@ -562,7 +493,7 @@ def estimate(
     if not isinstance(log, Log):
         raise ValueError(f"log must be a nanostage.io.Log, got {type(log).__name__}")
     mass = check.positive("mass", mass, "kg")
-    k = _force_constant(log, force_constant)
+    k = resolve_force_constant(log, force_constant)
     tuning = None
     if observer_config is None:
         tuning = tune_observer(log, mass, k)

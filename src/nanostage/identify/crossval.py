@@ -31,6 +31,7 @@ import numpy as np
 
 from ..friction import FrictionModel, response
 from ..io import Log
+from ._log_stats import resolve_force_constant
 from .idim import DEFAULT_ORDER, EDGE_CUTOFF_PERIODS, zero_phase_derivatives
 
 
@@ -136,9 +137,7 @@ def inverse_dynamics(
     """
     from scipy import signal
 
-    from ..estimate import _force_constant
-
-    k = _force_constant(log, force_constant)
+    k = resolve_force_constant(log, force_constant)
     _, dq, ddq = zero_phase_derivatives(log.position, log.period, cutoff_hz, order)
     tau = log.drive * k
     sos = signal.butter(order, cutoff_hz * 2 * log.period, output="sos")

@@ -46,6 +46,7 @@ import numpy as np
 
 from .. import _validate as check
 from ..io import Log
+from ._log_stats import position_noise_std, position_resolution, resolve_force_constant
 
 PARAMETERS = ("mass_kg", "viscous_n_s_per_m", "coulomb_force_n", "offset_n")
 DEFAULT_ORDER = 4
@@ -95,9 +96,10 @@ def acceleration_snr(position: np.ndarray, period: float) -> tuple[np.ndarray, n
     The acceleration is the second difference ``(x[k+1] - 2 x[k] + x[k-1]) / T^2``
     (Welch, Hann windows of up to 4096 samples). White position noise of variance ``R``
     gives it the one-sided density ``2 T R (2 sin(pi f T))^4 / T^4``; ``R`` is the
-    observer's rule, ``max(q^2/12, s^2)`` (:func:`nanostage.estimate.position_resolution`,
-    :func:`nanostage.estimate.position_noise_std`). The ratio is smoothed by a running
-    median over 7 bins.
+    observer's rule, ``max(q^2/12, s^2)``
+    (:func:`~nanostage.identify._log_stats.position_resolution`,
+    :func:`~nanostage.identify._log_stats.position_noise_std`). The ratio is smoothed by a
+    running median over 7 bins.
 
     Parameters
     ----------
@@ -114,8 +116,6 @@ def acceleration_snr(position: np.ndarray, period: float) -> tuple[np.ndarray, n
         Signal-to-noise power ratio per frequency.
     """
     from scipy import ndimage, signal
-
-    from ..estimate import position_noise_std, position_resolution
 
     x = check.array_1d("position", position, min_length=16)
     T = check.positive("period", period, "s")
@@ -325,11 +325,9 @@ def idim_ls(
     """
     from scipy import signal
 
-    from ..estimate import _force_constant
-
     if not isinstance(log, Log):
         raise ValueError(f"log must be a nanostage.io.Log, got {type(log).__name__}")
-    k = _force_constant(log, force_constant)
+    k = resolve_force_constant(log, force_constant)
     T = log.period
     fc = default_cutoff(log.position, T) if cutoff_hz is None else cutoff_hz
     dec = check.integer("decimate", decimate, 1, 100)
