@@ -21,7 +21,6 @@ import pytest
 from nanostage import Stage
 from nanostage.cli import main
 from nanostage.compensators.config import ObserverConfig
-from nanostage.compensators.smoother import SmootherResult
 from nanostage.estimate import FrictionEstimate
 from nanostage.friction import GMS, Coulomb, LuGre, Stribeck, response
 from nanostage.identify import (
@@ -36,6 +35,7 @@ from nanostage.identify import (
     inverse_dynamics,
     zero_phase_derivatives,
 )
+from nanostage.identify.smoother import SmootherResult
 from nanostage.io import Log
 
 T = 1e-3

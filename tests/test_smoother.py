@@ -1,4 +1,4 @@
-"""RTS smoother of the friction observer's model (nanostage.compensators.smoother).
+"""RTS smoother of the friction observer's model (nanostage.identify.smoother).
 
 References, none of them the package's own code:
 
@@ -21,7 +21,7 @@ import pytest
 from filterpy.kalman import KalmanFilter
 
 from nanostage.compensators import KalmanFrictionObserver, VelocityScaledR
-from nanostage.compensators.smoother import kalman_filter, rts_smoother, spd_solve
+from nanostage.identify.smoother import kalman_filter, rts_smoother, spd_solve
 
 
 def zoh(m: float, T: float) -> tuple[np.ndarray, np.ndarray]:

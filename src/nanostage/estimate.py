@@ -3,7 +3,7 @@
 :func:`estimate` runs the friction observer of the closed loop
 (:class:`~nanostage.compensators.KalmanFrictionObserver`, the same compiled step) over a
 :class:`~nanostage.io.Log` and, offline, the Rauch-Tung-Striebel smoother over the same
-model (:func:`~nanostage.compensators.smoother.rts_smoother`). :func:`tune_observer` derives a
+model (:func:`~nanostage.identify.smoother.rts_smoother`). :func:`tune_observer` derives a
 default tuning from the log when none is given; its rule is documented there and in
 ``docs/validation.md``.
 """
@@ -22,8 +22,8 @@ import numpy as np
 from . import _validate as check
 from .compensators.config import ObserverConfig
 from .compensators.kalman import KalmanFrictionObserver
-from .compensators.smoother import SmootherResult, kalman_filter, rts_smoother
 from .identify._log_stats import position_noise_std, position_resolution, resolve_force_constant
+from .identify.smoother import SmootherResult, kalman_filter, rts_smoother
 from .io import Log, atomic_write_text
 
 # search range of the friction random-walk variance, relative to the drive-force variance

@@ -1,8 +1,9 @@
 """Rauch-Tung-Striebel smoother of the friction observer's model (offline, fixed interval).
 
-The forward pass is the observer's own compiled step (:func:`._kernels.kf_step`, the one
-the closed loop runs), storing the posterior ``x_k|k``, ``P_k|k`` of every sample. The
-backward pass is the RTS recursion [1]_ on the same scaled model:
+The forward pass is the observer's own compiled step
+(:func:`nanostage.compensators._kernels.kalman.kf_step`, the one the closed loop runs),
+storing the posterior ``x_k|k``, ``P_k|k`` of every sample. The backward pass is the RTS
+recursion [1]_ on the same scaled model:
 
 ``x-_{k+1} = F x_k|k + B u_k``, ``P-_{k+1} = F P_k|k F' + Q``,
 ``C_k = P_k|k F' (P-_{k+1})^-1``,
@@ -13,8 +14,9 @@ backward pass is the RTS recursion [1]_ on the same scaled model:
 after Jacobi scaling (its diagonal made 1), so covariances that span many decades are
 solved as well conditioned as their correlation matrix allows. A state whose prior variance
 is zero (a process noise of zero on a state that was known exactly) gets no correction,
-the pseudo-inverse limit. The kernels are here, beside their wrapper, because the
-observer's ``_kernels`` module is shared with the closed loop.
+the pseudo-inverse limit. The smoother runs offline only, so it sits with identification
+and its kernels here, beside their wrapper; the observer's ``_kernels`` module is the
+closed loop's.
 
 References
 ----------
@@ -32,8 +34,8 @@ import numpy as np
 from numba import njit
 
 from .. import _validate as check
-from ._kernels.kalman import NX, V, kf_step, measurement_variance
-from .kalman import KalmanFrictionObserver
+from ..compensators._kernels.kalman import NX, V, kf_step, measurement_variance
+from ..compensators.kalman import KalmanFrictionObserver
 
 # a pivot below this share of its (unit) diagonal is a direction with no variance
 _PIVOT_FLOOR = 1e-13
@@ -301,7 +303,7 @@ def rts_smoother(
     --------
     >>> import numpy as np
     >>> from nanostage.compensators import KalmanFrictionObserver
-    >>> from nanostage.compensators.smoother import rts_smoother
+    >>> from nanostage.identify.smoother import rts_smoother
     >>> obs = KalmanFrictionObserver(1.0, 1.0, 1e-3, Q=[0, 0, 1e-2, 1e-6], R=1e-12)
     >>> res = rts_smoother(obs, np.zeros(50), np.zeros(50))
     >>> res.smoothed.shape
