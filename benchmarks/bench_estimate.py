@@ -4,8 +4,8 @@ Measured in this run, on this machine, best of 7 after a warm-up (compilation or
 numba cache load happen outside the timing):
 
 1. filter + smoother (``rts_smoother``) over the 24,841-sample EMPS log, the quantity the
-   target is set on (``nanostage.estimate`` with a given observer configuration);
-2. the whole ``nanostage.estimate`` including the maximum-likelihood tuning of the
+   target is set on (``nanostage.identify.estimate`` with a given observer configuration);
+2. the whole ``nanostage.identify.estimate`` including the maximum-likelihood tuning of the
    observer from the log;
 3. IDIM-LS over the same log.
 
@@ -49,8 +49,7 @@ def main() -> None:
     if not path.is_file():
         print(f"EMPS data not found at {path}: nothing measured (give the path as argument)")
         return
-    from nanostage import estimate
-    from nanostage.identify import idim_ls
+    from nanostage.identify import estimate, idim_ls
     from nanostage.io import load_log
 
     log = load_log(path, position_column="qm", force_column="vir", force_scale="gtau")

@@ -13,8 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nanostage import estimate
-from nanostage.identify import identify, idim_ls, zero_phase_derivatives
+from nanostage.identify import estimate, identify, idim_ls, zero_phase_derivatives
 from nanostage.io import load_log
 
 PUBLISHED = {

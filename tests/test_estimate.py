@@ -1,4 +1,4 @@
-"""Friction estimation over logs (nanostage.estimate) and ``nanostage estimate``.
+"""Friction estimation over logs (nanostage.identify.estimate) and ``nanostage estimate``.
 
 Synthetic logs come from the exact zero-order-hold samples of ``m dv/dt = u - F`` with
 the force and the friction held over each period (closed form, the observer's own model
@@ -17,8 +17,7 @@ import pytest
 
 from nanostage import estimate as estimate_fn
 from nanostage.cli import main
-from nanostage.estimate import tune_observer
-from nanostage.identify._log_stats import position_noise_std, position_resolution
+from nanostage.identify import position_noise_std, position_resolution, tune_observer
 from nanostage.io import Log, load_log
 
 

@@ -21,9 +21,10 @@ import pytest
 from nanostage import Stage
 from nanostage.cli import main
 from nanostage.compensators.config import ObserverConfig
-from nanostage.estimate import FrictionEstimate
 from nanostage.friction import GMS, Coulomb, LuGre, Stribeck, response
 from nanostage.identify import (
+    FrictionEstimate,
+    SmootherResult,
     acceleration_snr,
     default_cutoff,
     excitation_bandwidth,
@@ -35,7 +36,6 @@ from nanostage.identify import (
     inverse_dynamics,
     zero_phase_derivatives,
 )
-from nanostage.identify.smoother import SmootherResult
 from nanostage.io import Log
 
 T = 1e-3

@@ -29,8 +29,8 @@ from importlib.metadata import PackageNotFoundError, version
 from . import compensators, control, experiments, friction, identify, metrics, trajectory
 from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .control import PID
-from .estimate import estimate
 from .experiments import reproduce, tune
+from .identify.estimate import estimate
 from .metrics import nrmse, peak, rms
 from .sim import SimulationResult, simulate
 from .stage import Stage

@@ -137,7 +137,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from .. import __version__
-    from ..estimate import estimate
+    from ..identify.estimate import estimate
     from ..io import atomic_write_text, staged_directory
     from ..report.data_figures import plot_friction_time, plot_presliding, plot_stribeck
 

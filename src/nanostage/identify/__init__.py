@@ -1,14 +1,19 @@
 """Identification of mass and friction from measured logs.
 
+- :func:`estimate`: velocity and friction per sample of a log, from the friction observer
+  and the RTS smoother (:class:`FrictionEstimate`), with the observer tuned from the log
+  by :func:`tune_observer` unless a tuning is given;
 - :func:`idim_ls`: inverse-dynamic least squares for mass, viscous and Coulomb friction
   and a force offset, with velocity and acceleration from a zero-phase filtered position;
 - :func:`fit_stribeck`, :func:`fit_lugre`, :func:`fit_gms`: bounded nonlinear fits to the
-  friction estimated by the observer and the RTS smoother (:func:`nanostage.estimate`);
+  friction of a :class:`FrictionEstimate`;
 - :func:`inverse_dynamics`: cross-validation on a second log (predicted vs measured force);
 - :func:`identify`: all of it, with :meth:`Identification.stage` for ``stage.toml``.
 """
 
+from ._log_stats import position_noise_std, position_resolution
 from .crossval import Validation, inverse_dynamics
+from .estimate import FrictionEstimate, estimate
 from .fit import MODELS, FitResult, fit_gms, fit_lugre, fit_stribeck, from_idim
 from .idim import (
     IDIMResult,
@@ -18,16 +23,22 @@ from .idim import (
     idim_ls,
     zero_phase_derivatives,
 )
+from .observer_tuning import ObserverTuning, tune_observer
 from .pipeline import Identification, identify, report_markdown
+from .smoother import SmootherResult, kalman_filter, rts_smoother
 
 __all__ = [
     "MODELS",
     "FitResult",
+    "FrictionEstimate",
     "IDIMResult",
     "Identification",
+    "ObserverTuning",
+    "SmootherResult",
     "Validation",
     "acceleration_snr",
     "default_cutoff",
+    "estimate",
     "excitation_bandwidth",
     "fit_gms",
     "fit_lugre",
@@ -36,6 +47,11 @@ __all__ = [
     "identify",
     "idim_ls",
     "inverse_dynamics",
+    "kalman_filter",
+    "position_noise_std",
+    "position_resolution",
     "report_markdown",
+    "rts_smoother",
+    "tune_observer",
     "zero_phase_derivatives",
 ]

@@ -41,7 +41,7 @@ import numpy as np
 from ..friction import GMS, Coulomb, FrictionModel, LuGre, Stribeck, response
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..estimate import FrictionEstimate
+    from .estimate import FrictionEstimate
     from .idim import IDIMResult
 
 MODELS = ("coulomb-viscous", "stribeck", "lugre", "gms")

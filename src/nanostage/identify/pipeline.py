@@ -11,10 +11,10 @@ import numpy as np
 
 from .. import _validate as check
 from ..compensators.config import ObserverConfig
-from ..estimate import FrictionEstimate, estimate
 from ..io import Log
 from ..stage import Stage
 from .crossval import Validation, inverse_dynamics
+from .estimate import FrictionEstimate, estimate
 from .fit import MODELS, FitResult, fit_gms, fit_lugre, fit_stribeck, from_idim
 from .idim import IDIMResult, idim_ls
 

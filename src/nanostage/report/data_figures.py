@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..estimate import FrictionEstimate
     from ..identify.crossval import Validation
+    from ..identify.estimate import FrictionEstimate
     from ..identify.fit import FitResult
     from ..identify.idim import IDIMResult
 
