@@ -13,8 +13,9 @@
 
 from ._log_stats import position_noise_std, position_resolution
 from .crossval import Validation, inverse_dynamics
+from .dynamic_fits import fit_gms, fit_lugre
 from .estimate import FrictionEstimate, estimate
-from .fit import MODELS, FitResult, fit_gms, fit_lugre, fit_stribeck, from_idim
+from .fit_result import MODELS, FitResult, from_idim
 from .idim import (
     IDIMResult,
     acceleration_snr,
@@ -26,6 +27,7 @@ from .idim import (
 from .observer_tuning import ObserverTuning, tune_observer
 from .pipeline import Identification, identify, report_markdown
 from .smoother import SmootherResult, kalman_filter, rts_smoother
+from .stribeck_fit import fit_stribeck
 
 __all__ = [
     "MODELS",

@@ -14,9 +14,11 @@ from ..compensators.config import ObserverConfig
 from ..io import Log
 from ..stage import Stage
 from .crossval import Validation, inverse_dynamics
+from .dynamic_fits import fit_gms, fit_lugre
 from .estimate import FrictionEstimate, estimate
-from .fit import MODELS, FitResult, fit_gms, fit_lugre, fit_stribeck, from_idim
+from .fit_result import MODELS, FitResult, from_idim
 from .idim import IDIMResult, idim_ls
+from .stribeck_fit import fit_stribeck
 
 
 @dataclass(frozen=True, eq=False)
@@ -207,9 +209,10 @@ def identify(
 
     1. IDIM-LS (:func:`~nanostage.identify.idim_ls`): mass, viscous, Coulomb, offset;
     2. the observer and the RTS smoother with the identified mass
-       (:func:`nanostage.estimate`);
+       (:func:`~nanostage.identify.estimate`);
     3. nonlinear fits of the requested models to the smoothed friction
-       (:mod:`nanostage.identify.fit`; LuGre and GMS start from the Stribeck fit).
+       (:mod:`~nanostage.identify.stribeck_fit`, :mod:`~nanostage.identify.dynamic_fits`;
+       LuGre and GMS start from the Stribeck fit).
 
     Parameters
     ----------

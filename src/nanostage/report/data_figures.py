@@ -14,7 +14,7 @@ import numpy as np
 if TYPE_CHECKING:  # pragma: no cover
     from ..identify.crossval import Validation
     from ..identify.estimate import FrictionEstimate
-    from ..identify.fit import FitResult
+    from ..identify.fit_result import FitResult
     from ..identify.idim import IDIMResult
 
 MAX_POINTS = 6000  # scatter points per series (evenly thinned beyond)
