@@ -43,10 +43,15 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from nanostage import estimate
-    from nanostage.identify import identify, idim_ls, report_markdown, zero_phase_derivatives
+    from nanostage.identify import (
+        estimate,
+        identify,
+        idim_ls,
+        report_markdown,
+        zero_phase_derivatives,
+    )
+    from nanostage.identify.figures import plot_idim, plot_stribeck, plot_validation
     from nanostage.io import atomic_write_text, load_log, staged_directory
-    from nanostage.report.data_figures import plot_idim, plot_stribeck, plot_validation
 
     path = data_file()
     if not path.is_file():

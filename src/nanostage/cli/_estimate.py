@@ -138,8 +138,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
 
     from .. import __version__
     from ..identify.estimate import estimate
+    from ..identify.figures import plot_friction_time, plot_presliding, plot_stribeck
     from ..io import atomic_write_text, staged_directory
-    from ..report.data_figures import plot_friction_time, plot_presliding, plot_stribeck
 
     log = load_log_from_args(args)
     k = force_constant_for(log, args.force_constant)

@@ -36,9 +36,7 @@ def _logs(args: argparse.Namespace):
 def _cmd_identify(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
-    from ..identify.pipeline import identify, report_markdown
-    from ..io import atomic_write_text, staged_directory
-    from ..report.data_figures import (
+    from ..identify.figures import (
         plot_dynamic_fit,
         plot_friction_time,
         plot_idim,
@@ -46,6 +44,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         plot_stribeck,
         plot_validation,
     )
+    from ..identify.pipeline import identify, report_markdown
+    from ..io import atomic_write_text, staged_directory
 
     log, validation, k = _logs(args)
     if args.cutoff_hz is not None and args.cutoff_hz >= 0.5 / log.period:

@@ -280,9 +280,9 @@ class FrictionEstimate:
         Returns
         -------
         matplotlib.figure.Figure
-            Three panels (see :mod:`nanostage.report.data_figures`).
+            Three panels (see :mod:`nanostage.identify.figures`).
         """
-        from ..report.data_figures import plot_estimate
+        from .figures import plot_estimate
 
         return plot_estimate(self)
 

@@ -2,7 +2,9 @@
 
 Plotting never computes physics: every curve comes from a result object (an estimate, a
 fit, a validation); the only evaluation here is of an identified model's steady-state
-curve on a grid for display.
+curve on a grid for display. A :class:`~nanostage.identify.estimate.FrictionEstimate`
+draws itself through this module (``.plot()``), so the estimate is taken as it comes,
+without importing its class.
 """
 
 from __future__ import annotations
@@ -12,10 +14,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ..identify.crossval import Validation
-    from ..identify.estimate import FrictionEstimate
-    from ..identify.fit_result import FitResult
-    from ..identify.idim import IDIMResult
+    from .crossval import Validation
+    from .fit_result import FitResult
+    from .idim import IDIMResult
 
 MAX_POINTS = 6000  # scatter points per series (evenly thinned beyond)
 REVERSAL_WINDOW_S = 0.05
@@ -34,7 +35,7 @@ def _axes(ax, figsize=(6.5, 4.5)):
     return ax.figure, ax
 
 
-def plot_stribeck(est: FrictionEstimate, fits: dict[str, FitResult] | None = None, ax=None):
+def plot_stribeck(est, fits: dict[str, FitResult] | None = None, ax=None):
     """Friction versus velocity as measured (the Stribeck curve), fits overlaid.
 
     Parameters
@@ -90,7 +91,7 @@ def plot_stribeck(est: FrictionEstimate, fits: dict[str, FitResult] | None = Non
     return fig
 
 
-def plot_presliding(est: FrictionEstimate, ax=None, window: float = REVERSAL_WINDOW_S):
+def plot_presliding(est, ax=None, window: float = REVERSAL_WINDOW_S):
     """Smoothed friction versus displacement from each velocity reversal.
 
     Parameters
@@ -124,7 +125,7 @@ def plot_presliding(est: FrictionEstimate, ax=None, window: float = REVERSAL_WIN
     return fig
 
 
-def plot_friction_time(est: FrictionEstimate, ax=None):
+def plot_friction_time(est, ax=None):
     """Friction over time: observer, smoother with its 2-sigma band, and drive force.
 
     Parameters
@@ -162,7 +163,7 @@ def plot_friction_time(est: FrictionEstimate, ax=None):
     return fig
 
 
-def plot_estimate(est: FrictionEstimate):
+def plot_estimate(est):
     """The three views of an estimate in one figure.
 
     Parameters
