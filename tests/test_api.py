@@ -23,6 +23,7 @@ PUBLIC_MODULES = [
     "nanostage.control",
     "nanostage.compensators",
     "nanostage.sim",
+    "nanostage.identify",
     "nanostage.io",
     "nanostage.experiments",
 ]
