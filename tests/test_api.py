@@ -24,6 +24,7 @@ PUBLIC_MODULES = [
     "nanostage.control",
     "nanostage.compensators",
     "nanostage.sim",
+    "nanostage.identify",
     "nanostage.io",
     "nanostage.parallel",
     "nanostage.studies",

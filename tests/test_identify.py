@@ -21,10 +21,10 @@ import pytest
 from nanostage import Stage
 from nanostage.cli import main
 from nanostage.compensators.config import ObserverConfig
-from nanostage.compensators.smoother import SmootherResult
-from nanostage.estimate import FrictionEstimate
 from nanostage.friction import GMS, Coulomb, LuGre, Stribeck, response
 from nanostage.identify import (
+    FrictionEstimate,
+    SmootherResult,
     acceleration_snr,
     default_cutoff,
     excitation_bandwidth,

@@ -30,7 +30,7 @@ from importlib.metadata import PackageNotFoundError, version
 from . import compensators, control, friction, identify, metrics, studies, trajectory
 from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .control import PID
-from .estimate import estimate
+from .identify.estimate import estimate
 from .metrics import nrmse, peak, rms
 from .sim import SimulationResult, simulate
 from .stage import Stage
