@@ -20,6 +20,7 @@ setup: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks examples
 	$(BIN)/ruff format --check src tests benchmarks examples
+	$(BIN)/lint-imports --no-cache
 
 # The whole suite, then the kernel subset again with the JIT off (pure-Python path).
 test: lint

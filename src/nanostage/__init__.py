@@ -25,9 +25,8 @@ identify
     cross-validation (``estimate`` runs the observer and the RTS smoother over a log).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
 from . import compensators, control, friction, identify, metrics, studies, trajectory
+from ._version import __version__
 from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
 from .control import PID
 from .identify.estimate import estimate
@@ -37,11 +36,6 @@ from .stage import Stage
 from .studies import reproduce
 from .studies.tune import tune
 from .trajectory import Trajectory, point_to_point, sine
-
-try:
-    __version__ = version("nanostage")
-except PackageNotFoundError:  # pragma: no cover - running from a source tree
-    __version__ = "0+unknown"
 
 __all__ = [
     "PID",

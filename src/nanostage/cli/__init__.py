@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         Parser whose ``error`` raises :class:`UsageError` instead of exiting.
     """
-    from .. import __version__
+    from .._version import __version__
 
     parser = Parser(prog="nanostage", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"nanostage {__version__}")

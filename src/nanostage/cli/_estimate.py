@@ -136,7 +136,7 @@ def force_constant_for(log, value: float | None) -> float | None:
 def _cmd_estimate(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
-    from .. import __version__
+    from .._version import __version__
     from ..identify.estimate import estimate
     from ..identify.figures import plot_friction_time, plot_presliding, plot_stribeck
     from ..io import atomic_write_text, staged_directory

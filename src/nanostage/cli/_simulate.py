@@ -9,6 +9,10 @@ from typing import Any
 
 from ._common import NM, UsageError, existing_file, number, out_dir
 
+#: shortest amplitude or distance (nm): below it a reference's variance underflows the
+#: NRMSE (paper eq. 8) and no interferometer resolves it
+MIN_LENGTH_NM = 1e-3
+
 
 def _reference(args: argparse.Namespace, rate: float):
     from ..trajectory import point_to_point, sine
@@ -32,8 +36,11 @@ def _reference(args: argparse.Namespace, rate: float):
             },
             label,
         )
-    if args.distance_nm == 0:
-        raise UsageError("--distance-nm must be non-zero, got 0")
+    if abs(args.distance_nm) < MIN_LENGTH_NM:
+        raise UsageError(
+            f"--distance-nm must be at least {MIN_LENGTH_NM:g} nm in magnitude, "
+            f"got {args.distance_nm:g}"
+        )
     ref = point_to_point(
         args.distance_nm * NM,
         args.max_velocity_nm_s * NM,
@@ -69,7 +76,7 @@ def _reference(args: argparse.Namespace, rate: float):
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
-    from .. import __version__
+    from .._version import __version__
     from ..control import PID
     from ..io import atomic_write_text, staged_directory
     from ..sim import simulate
@@ -120,8 +127,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         fig.savefig(out / "tracking.png", dpi=110)
     plt.close(fig)
     nrmse = summary["nrmse_percent"]
+    nrmse_text = "n/a" if nrmse is None else f"{nrmse:.3g} %"
     print(
-        f"{label}, observer {args.observer}: NRMSE {nrmse:.3f} % (from t = {start:g} s), "
+        f"{label}, observer {args.observer}: NRMSE {nrmse_text} (from t = {start:g} s), "
         f"rms {summary['rms_error_nm']:.2f} nm, peak {summary['peak_error_nm']:.2f} nm, "
         f"stable {result.stable}{' (' + result.reason + ')' if result.reason else ''}"
     )
@@ -151,13 +159,13 @@ def add_parser(sub) -> None:
         help="stage TOML of the simulated plant (default: the --stage one)",
     )
     sim.add_argument("--trajectory", choices=["sine", "linear"], default="sine")
-    sim.add_argument("--amplitude-nm", type=number(0, 1e8, low_open=True), default=2000.0)
+    sim.add_argument("--amplitude-nm", type=number(MIN_LENGTH_NM, 1e8), default=2000.0)
     sim.add_argument("--frequency-hz", type=number(0, 100, low_open=True), default=0.5)
     sim.add_argument(
         "--distance-nm",
         type=number(-1e9, 1e9),
         default=1e7,
-        help="linear move distance (nm), non-zero",
+        help=f"linear move distance (nm), at least {MIN_LENGTH_NM:g} nm in magnitude",
     )
     sim.add_argument("--max-velocity-nm-s", type=number(0, 1e9, low_open=True), default=4e5)
     sim.add_argument("--max-acceleration-nm-s2", type=number(0, 1e10, low_open=True), default=2e6)

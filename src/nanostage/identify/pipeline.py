@@ -140,7 +140,7 @@ class Identification:
             Log, filter, observer, every model's SI parameters with standard errors and
             RMS residual, and the validations.
         """
-        from .. import __version__
+        from .._version import __version__
 
         mass = {"value": self.idim.values["mass_kg"], "std_error": self.idim.std_errors["mass_kg"]}
         models = {}

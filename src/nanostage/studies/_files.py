@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import csv
 import io
-from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 
@@ -27,17 +26,3 @@ def csv_text(rows: list[dict[str, Any]]) -> str:
     for row in rows:
         writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
     return buf.getvalue()
-
-
-def nanostage_version() -> str:
-    """The installed nanostage version (as ``nanostage.__version__``, without importing it).
-
-    Returns
-    -------
-    str
-        The version, ``"0+unknown"`` from a bare source tree.
-    """
-    try:
-        return version("nanostage")
-    except PackageNotFoundError:  # pragma: no cover - running from a source tree
-        return "0+unknown"

@@ -17,11 +17,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .._version import __version__
 from ..compensators import ObserverConfig
 from ..io import atomic_write_text, staged_directory
 from ..report.html import Section, write_page
 from ..stage import Stage
-from ._files import nanostage_version
 from ._study import Setup, Study, StudyResult
 from .constant_r import ConstantRStudy
 from .controllers import DEFAULT_BANDWIDTH_HZ
@@ -170,7 +170,7 @@ def reproduce(
         progress=progress,
     )
     results = {study.name: study.run(setup) for study in studies}
-    summary: dict[str, Any] = {"nanostage_version": nanostage_version()}
+    summary: dict[str, Any] = {"nanostage_version": __version__}
     for result in results.values():
         summary.update(result.summary())
     reproduced = Reproduced(results, summary)

@@ -12,10 +12,10 @@ from typing import Any
 import numpy as np
 
 from ... import _validate as check
+from ..._version import __version__
 from ...friction import GMS, Coulomb, Dahl, ElastoPlastic, FrictionModel, LuGre, Stribeck, response
 from ...io import atomic_write_text, staged_directory
 from ...report.html import Figure, Section
-from .._files import nanostage_version
 
 # Canudas de Wit et al. 1995, Table I, shared by every model of the tour
 FC, FS, VS, SIGMA0, SIGMA2 = 1.0, 1.5, 1e-3, 1e5, 0.4
@@ -123,7 +123,7 @@ class FrictionTour:
             JSON-ready.
         """
         return {
-            "nanostage_version": nanostage_version(),
+            "nanostage_version": __version__,
             "models": self.parameters,
             "steady_state_at_1mm_per_s_n": {
                 name: float(curve[abs(self.velocity - 1e-3).argmin()])

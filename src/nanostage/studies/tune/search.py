@@ -29,12 +29,12 @@ from typing import Any
 import numpy as np
 
 from ... import _validate as check
+from ..._version import __version__
 from ...compensators import ObserverConfig, VelocityScaledR
 from ...io import atomic_write_text, staged_directory
 from ...parallel import can_fork, parallel_map, process_pool, worker_count
 from ...report.html import Figure, Section, escape, table
 from ...stage import Stage
-from .._files import nanostage_version
 from ..controllers import Controller
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_one
@@ -176,7 +176,7 @@ class TuneResult:
             JSON-ready.
         """
         return {
-            "nanostage_version": nanostage_version(),
+            "nanostage_version": __version__,
             "trajectories": list(self.trajectories),
             "budget": self.budget,
             "seed": self.seed,
