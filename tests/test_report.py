@@ -192,7 +192,8 @@ def test_report_comparison_table_shows_the_computed_verdicts(rep, report):
 def test_report_header_describes_stage_controller_and_observer(rep, report):
     text = report[1]
     assert f"nanostage {nanostage.__version__}" in text
-    assert re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d:\d\d UTC", text)
+    # no clock time in the page: two identical runs write the same report (run.json has it)
+    assert not re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d", text)
     assert "10 kg" in text and "10 N/A" in text and "GMS" in text
     assert "coulomb_force = 0.2" in text
     assert "noise 0.3 nm RMS" in text

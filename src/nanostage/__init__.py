@@ -25,17 +25,57 @@ identify
     cross-validation (``estimate`` runs the observer and the RTS smoother over a log).
 """
 
-from . import compensators, control, friction, identify, metrics, studies, trajectory
+import importlib
+from typing import Any
+
 from ._version import __version__
-from .compensators import ConstantR, KalmanFrictionObserver, VelocityScaledR
-from .control import PID
-from .identify.estimate import estimate
-from .metrics import nrmse, peak, rms
-from .sim import SimulationResult, simulate
-from .stage import Stage
-from .studies import reproduce
-from .studies.tune import tune
-from .trajectory import Trajectory, point_to_point, sine
+
+# Public names load on first use (PEP 562): `import nanostage` and the command line start
+# without numba, scipy or matplotlib, and the command line can install its signal
+# handlers before any heavy import.
+_SUBPACKAGES = (
+    "compensators",
+    "control",
+    "friction",
+    "identify",
+    "metrics",
+    "sim",
+    "studies",
+    "trajectory",
+)
+_NAMES = {
+    "ConstantR": "compensators",
+    "KalmanFrictionObserver": "compensators",
+    "VelocityScaledR": "compensators",
+    "PID": "control",
+    "estimate": "identify.estimate",
+    "nrmse": "metrics",
+    "peak": "metrics",
+    "rms": "metrics",
+    "SimulationResult": "sim",
+    "simulate": "sim",
+    "Stage": "stage",
+    "reproduce": "studies",
+    "tune": "studies.tune",
+    "Trajectory": "trajectory",
+    "point_to_point": "trajectory",
+    "sine": "trajectory",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"{__name__}.{name}")
+    if name in _NAMES:
+        value = getattr(importlib.import_module(f"{__name__}.{_NAMES[name]}"), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "PID",

@@ -13,12 +13,17 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import TypeVar
 
 from . import _validate as check
+from ._signals import deferred
+
+#: prctl(2) option: the signal a process gets when its parent dies
+_PR_SET_PDEATHSIG = 1
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -121,12 +126,45 @@ def process_pool(workers: int | None = None) -> Iterator[Executor | None]:
         yield None
         return
     ctx = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+    pool = ProcessPoolExecutor(
+        max_workers=n, mp_context=ctx, initializer=_worker_signals, initargs=(os.getpid(),)
+    )
+    try:
         yield pool
+    except BaseException:
+        # interrupted (Ctrl-C, SIGTERM) or failed: end the workers now instead of waiting
+        # for their running jobs, so the command exits within a moment
+        workers_alive = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in workers_alive:
+            proc.terminate()
+        for proc in workers_alive:
+            proc.join(timeout=1.0)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _worker_signals(parent: int) -> None:
+    """In a worker: Ctrl-C belongs to the parent (it ends the workers); SIGTERM ends it,
+    and so does the parent's death, even by SIGKILL (Linux ``PR_SET_PDEATHSIG``): an
+    orphaned worker would wait forever on a queue its siblings keep open."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not Linux: the worker ends with its queue
+        return
+    prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the request took hold
+        os._exit(1)
 
 
 def _collect(executor: Executor, fn, jobs: list, progress) -> list:
-    futures = [executor.submit(fn, job) for job in jobs]
+    # a pool forks its workers while jobs are submitted: no signal may land in a fork
+    with deferred():
+        futures = [executor.submit(fn, job) for job in jobs]
     results = []
     for future in futures:
         results.append(future.result())

@@ -8,15 +8,30 @@ lives in its own module with an ``add_parser(sub)`` that registers it.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
+from .._signals import Terminated, handle, reset, unraisable_hook
 from . import _estimate, _friction_tour, _identify, _reproduce, _simulate, _tune
 from ._common import EXIT_USAGE, Parser, UsageError
 
 COMMANDS = (_simulate, _reproduce, _tune, _friction_tour, _estimate, _identify)
 
-__all__ = ["EXIT_USAGE", "UsageError", "build_parser", "main"]
+__all__ = [
+    "EXIT_SIGINT",
+    "EXIT_SIGTERM",
+    "EXIT_USAGE",
+    "UsageError",
+    "build_parser",
+    "main",
+    "run",
+]
+
+#: exit statuses of a run ended by a signal: 128 + the signal's number, as a shell reports
+EXIT_SIGINT = 128 + signal.SIGINT
+EXIT_SIGTERM = 128 + signal.SIGTERM
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -37,27 +52,44 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
     """Run ``nanostage`` with ``argv`` (``sys.argv[1:]`` if omitted).
 
     Parameters
     ----------
     argv : sequence of str, optional
         Command-line arguments without the program name.
+    program : bool
+        Running as the ``nanostage`` program (:func:`run`): on the way out SIGINT and
+        SIGTERM are ignored (the run is over, its folder published) instead of restored,
+        so a late signal cannot turn a finished run into a killed one.
 
     Returns
     -------
     int
-        Exit status: 0 on success, 2 on bad input.
+        Exit status: 0 on success, 2 on bad input, 130 after SIGINT (Ctrl-C), 143 after
+        SIGTERM (``EXIT_SIGINT``, ``EXIT_SIGTERM``).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    parser = build_parser()
+    # the handlers first: a Ctrl-C during the imports below ends in one line too
+    previous, previous_hook = {}, sys.unraisablehook
+    reset()
+    if threading.current_thread() is threading.main_thread():
+        previous = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        sys.unraisablehook = unraisable_hook
     try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        parser = build_parser()
         args = parser.parse_args(argv)
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
+    except KeyboardInterrupt:
+        print("nanostage: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
+    except Terminated:
+        print("nanostage: terminated (SIGTERM)", file=sys.stderr)
+        return EXIT_SIGTERM
     except (UsageError, ValueError) as exc:
         print(f"nanostage: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -65,3 +97,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = getattr(exc, "filename", None) or ""
         print(f"nanostage: error: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, signal.SIG_IGN if program else handler)
+        if previous and not program:
+            sys.unraisablehook = previous_hook
+
+
+def run() -> int:
+    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    return main(sys.argv[1:], program=True)

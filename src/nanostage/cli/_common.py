@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -15,7 +16,17 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors raise :class:`UsageError` (no usage block)."""
+    """An ``ArgumentParser`` whose errors raise :class:`UsageError` (no usage block).
+
+    Every negative number is a value, not an option: argparse's own rule knows only
+    ``-1`` and ``-1.5``, so ``--distance-nm -1e5`` or ``--x -inf`` were read as options.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(
+            r"^-(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?$|^-(?:inf|infinity|nan)$", re.IGNORECASE
+        )
 
     def error(self, message: str):
         """Raise :class:`UsageError` with ``message`` instead of printing and exiting.
@@ -52,14 +63,16 @@ def number(low: float, high: float, *, low_open: bool = False, integer: bool = F
 
 
 def out_dir(value: str) -> Path:
-    path = Path(value)
+    """An argparse type: an output folder a run may publish into (see
+    :func:`nanostage.io.check_output_folder`: new, empty, or one an earlier run wrote)."""
+    from ..io import check_output_folder
+
+    if not value:
+        raise argparse.ArgumentTypeError("must be a folder, got ''")
     try:
-        is_file = path.exists() and not path.is_dir()
-    except (OSError, ValueError) as exc:  # embedded NUL, name too long, ...
-        raise argparse.ArgumentTypeError(f"{value!r} is not a usable path ({exc})") from None
-    if is_file or not value:
-        raise argparse.ArgumentTypeError(f"{value!r} must be a directory (new or existing)")
-    return path
+        return check_output_folder(value)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def existing_file(value: str) -> Path:

@@ -10,7 +10,6 @@ its own section (see :mod:`nanostage.studies`); the helpers here (:func:`table`,
 from __future__ import annotations
 
 import base64
-import datetime as _dt
 import html
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -218,8 +217,8 @@ def write_page(path: Path, title: str, sections: Sequence[Section], *, meta: str
     >>> write_page(Path("out.html"), "Notes", [Section.from_text("A", ["x < y"])])
     ... # doctest: +SKIP
     """
-    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")
-    stamp = f"{meta} · {now}" if meta else now
+    # no clock time: two runs with the same inputs write the same page (run.json has it)
+    stamp = meta or ""
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en">',

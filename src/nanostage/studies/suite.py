@@ -73,7 +73,8 @@ class Reproduced:
         pathlib.Path
             ``out``.
         """
-        with staged_directory(out) as staged:
+        wall = {name: getattr(r, "wall_time_s", None) for name, r in self.results.items()}
+        with staged_directory(out, meta={"wall_time_s": wall}) as staged:
             sections = [result.save(staged) for result in self.results.values()]
             self.sections[:] = sections
             text = json.dumps(self.summary, indent=2, default=str) + "\n"

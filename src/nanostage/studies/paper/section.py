@@ -137,7 +137,7 @@ def _header(rep: StudyView) -> str:
         )
     return (
         f'<p class="meta">seed {escape(rep.seed)} &middot; '
-        f"{len(rep.outcomes)} runs in {rep.wall_time_s:.1f} s &middot; {escape(stab)}</p>\n"
+        f"{len(rep.outcomes)} runs &middot; {escape(stab)}</p>\n"
         "<p>A. Amthor, S. Zschaeck, C. Ament, &ldquo;Position control on nanometer scale "
         "based on an adaptive friction compensation scheme&rdquo; (TU Ilmenau), Figs. 3-12, "
         "run on the simulated stage below.</p>\n"

@@ -232,7 +232,6 @@ class Reproduction:
             "linear_metric_window": "the whole move, rests included",
             "bandwidth_hz": self.bandwidth_hz,
             "seed": self.seed,
-            "wall_time_s": self.wall_time_s,
             "observer": {
                 "constant": self.config.to_dict()["observer"],
                 "adaptive": self.adaptive.to_dict()["observer"],

@@ -181,7 +181,6 @@ class TuneResult:
             "budget": self.budget,
             "seed": self.seed,
             "bandwidth_hz": self.bandwidth_hz,
-            "wall_time_s": self.wall_time_s,
             "objective": "geometric mean of the NRMSE over the runs (mean log10 NRMSE)",
             "comparison": self.comparison(),
             "history": [
@@ -431,6 +430,6 @@ def tune(
         extra=extra,
     )
     if out is not None:
-        with staged_directory(out) as staged:
+        with staged_directory(out, meta={"wall_time_s": result.wall_time_s}) as staged:
             result.save(staged)
     return result
