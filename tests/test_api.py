@@ -91,9 +91,13 @@ def test_there_are_public_names_to_check():
 
 
 def test_import_compiles_nothing():
-    # numba dispatchers compile lazily: after import none has a signature
+    # `import nanostage` loads no subpackage (PEP 562), and loading every public name
+    # compiles no kernel: numba dispatchers compile lazily, none has a signature yet
     code = (
-        "import nanostage, numba, gc\n"
+        "import sys, nanostage\n"
+        "assert 'numba' not in sys.modules and 'nanostage.sim' not in sys.modules\n"
+        "[getattr(nanostage, name) for name in nanostage.__all__]\n"
+        "import numba, gc\n"
         "from numba.core.registry import CPUDispatcher\n"
         "d = [o for o in gc.get_objects() if isinstance(o, CPUDispatcher)]\n"
         "assert d, 'no dispatcher found'\n"

@@ -85,9 +85,11 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
     except KeyboardInterrupt:
+        _settle(program)
         print("nanostage: interrupted (SIGINT)", file=sys.stderr)
         return EXIT_SIGINT
     except Terminated:
+        _settle(program)
         print("nanostage: terminated (SIGTERM)", file=sys.stderr)
         return EXIT_SIGTERM
     except (UsageError, ValueError) as exc:
@@ -104,6 +106,13 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
             sys.unraisablehook = previous_hook
 
 
+def _settle(program: bool) -> None:
+    """A signal is being reported: as the program, ignore any further one from now on."""
+    if program and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
 def run() -> int:
     """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``.
 
@@ -112,4 +121,9 @@ def run() -> int:
     int
         The exit status.
     """
-    return main(sys.argv[1:], program=True)
+    try:
+        return main(sys.argv[1:], program=True)
+    except KeyboardInterrupt:  # a second signal while the first was being reported
+        return EXIT_SIGINT
+    except Terminated:
+        return EXIT_SIGTERM
