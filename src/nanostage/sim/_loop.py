@@ -41,7 +41,21 @@ from ..stage import (
 T_REF, T_X, T_Y, T_V, T_U, T_F, T_FHAT, T_INNOV = range(8)
 N_TRACE = 8
 # status codes
-OK, DIVERGED, SATURATED = 0, 1, 2
+OK, DIVERGED, SATURATED, INTEGRATION = 0, 1, 2, 3
+# the loop's state carried from one chunk to the next (``carry``, see ``loop_init``):
+# plant x, v, F; the held command u; ring-buffer head; saturation run and total; status;
+# consecutive growing velocity sign flips; then the delay line of delay + 1 samples
+C_X, C_V, C_F, C_U, C_HEAD, C_SAT_RUN, C_SAT_TOTAL, C_STATUS, C_FLIPS = range(9)
+C_BUF = 9
+#: consecutive substeps whose velocity changes sign and grows that mark the plant
+#: integration (not the loop) as unstable: semi-implicit Euler of a stiff friction or
+#: bristle mode with ``w dt > 2`` alternates in sign and grows at every substep, while a
+#: resolved motion changes sign at most once per half period of many substeps
+FLIP_LIMIT = 16
+#: a run that diverges (runaway or non-finite) after this many consecutive growing sign
+#: flips in its last control period diverged in the plant integration too (a fast blow-up
+#: overflows before FLIP_LIMIT flips)
+FLIP_AT_DIVERGENCE = 3
 
 
 @njit(cache=True)
@@ -53,7 +67,7 @@ def quantize(value, step):
 
 
 @njit(cache=True)
-def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
+def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
     """Run the loop over ``ref`` (one reference sample per control period).
 
     Plant side: ``sp`` is the plant's ``Stage.pack()``, ``friction = (code, params,
@@ -68,7 +82,13 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
     ``(status, steps_done, saturated_steps)``. ``status`` is OK, DIVERGED (non-finite
     state or ``|ref - x| > runaway``; the run stops there) or SATURATED (the command
     stayed at the current limit for more than ``sat_limit`` consecutive periods; the run
-    goes on).
+    goes on) or INTEGRATION (the slider's velocity changed sign and grew over
+    :data:`FLIP_LIMIT` consecutive substeps: the plant integration, not the loop, is
+    unstable; the run stops there).
+
+    ``carry`` (from :func:`loop_init`) holds the loop's own state and is updated in place,
+    as are the friction, PID and compensator states and ``rng``: calling the kernel on
+    consecutive slices of the reference continues the run exactly, bit for bit.
     """
     fcode, fp, fs = friction
     pp, ps, u_max = pid
@@ -92,20 +112,19 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
     dt_m = dt / m
 
     # ring buffer of the last delay+1 sensor samples
-    buf = np.empty(delay + 1)
-    x = ref[0]
-    v = 0.0
-    f = 0.0
-    y0 = quantize(x, res)
-    for j in range(delay + 1):
-        buf[j] = y0
-    head = 0
+    buf = carry[C_BUF : C_BUF + delay + 1]
+    x = carry[C_X]
+    v = carry[C_V]
+    f = carry[C_F]
+    u = carry[C_U]
+    head = int(carry[C_HEAD])
+    sat_run = int(carry[C_SAT_RUN])
+    sat_total = int(carry[C_SAT_TOTAL])
+    status = int(carry[C_STATUS])
+    flips = int(carry[C_FLIPS])
     cout = np.zeros(N_OUT)
-    u = 0.0
-    status = OK
-    sat_run = 0
-    sat_total = 0
     n = ref.size
+    done = n
     for k in range(n):
         # the controller reads the sample taken delay samples ago
         oldest = head + 1 if head < delay else 0
@@ -132,6 +151,7 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
         trace[k, T_FHAT] = cout[OUT_FHAT]
         trace[k, T_INNOV] = cout[OUT_INNOV]
         # plant over one control period
+        period_flips = 0
         for _ in range(ratio):
             f_base = ka * (u + offset)
             if f_noise > 0.0:
@@ -144,13 +164,49 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace):
                 f_hold = f_motor + m_dt * v
                 f = friction_step(fcode, fp, fs, v, f_hold, dt)
                 # v + dt (f_motor - F) / m, written so that a sticking step ends at v = 0
-                v = dt_m * (f_hold - f)
+                v_new = dt_m * (f_hold - f)
+                # the integration's own instability: a sign flip that grows, substep after
+                # substep (a resolved motion reverses at most once per many substeps)
+                if v_new * v < 0.0 and abs(v_new) > abs(v):
+                    flips += 1
+                    period_flips = max(period_flips, flips)
+                else:
+                    flips = 0
+                v = v_new
                 x = x + dt * v
             meas = x
             if noise > 0.0:
                 meas += noise * rng.standard_normal()
             head = head + 1 if head < delay else 0
             buf[head] = quantize(meas, res)
+        if period_flips >= FLIP_LIMIT:
+            status = INTEGRATION
+            done = k + 1
+            break
         if not (math.isfinite(x) and math.isfinite(v)) or abs(ref[k] - x) > runaway:
-            return DIVERGED, k + 1, sat_total
-    return status, n, sat_total
+            status = INTEGRATION if period_flips >= FLIP_AT_DIVERGENCE else DIVERGED
+            done = k + 1
+            break
+    carry[C_X] = x
+    carry[C_V] = v
+    carry[C_F] = f
+    carry[C_U] = u
+    carry[C_HEAD] = head
+    carry[C_SAT_RUN] = sat_run
+    carry[C_SAT_TOTAL] = sat_total
+    carry[C_STATUS] = status
+    carry[C_FLIPS] = flips
+    return status, done, sat_total
+
+
+def loop_init(sp, x0):
+    """The loop's carried state at rest at ``x0`` (m) for the plant ``sp = Stage.pack()``.
+
+    Returns ``carry``: the slider at ``x0`` with ``v = F = u = 0``, status OK and the
+    delay line filled with the quantised ``x0``.
+    """
+    delay = int(sp[DELAY])
+    carry = np.zeros(C_BUF + delay + 1)
+    carry[C_X] = x0
+    carry[C_BUF:] = quantize(x0, sp[RESOLUTION])
+    return carry

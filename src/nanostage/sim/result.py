@@ -11,6 +11,7 @@ import numpy as np
 
 from .. import metrics
 from ..io import atomic_write_text
+from .verdicts import Verdicts, verdicts_of
 
 #: signal name -> unit, in the order of ``to_frame`` / ``trace.csv``
 SIGNALS: dict[str, str] = {
@@ -25,6 +26,33 @@ SIGNALS: dict[str, str] = {
     "friction_estimate": "N",
     "innovation": "m",
 }
+
+
+def verdict_summary(v: Verdicts) -> dict[str, Any]:
+    """The verdict entries of a summary (JSON-ready: NaN as None).
+
+    Parameters
+    ----------
+    v : Verdicts
+        Metrics and verdicts of a window.
+
+    Returns
+    -------
+    dict
+        ``limit_cycle``, ``limit_cycle_hz``, ``tracking``, ``correlation``,
+        ``range_ratio``.
+    """
+
+    def num(x: float) -> float | None:
+        return None if x != x else x
+
+    return {
+        "limit_cycle": v.limit_cycle,
+        "limit_cycle_hz": num(v.limit_cycle_hz),
+        "tracking": v.tracking,
+        "correlation": num(v.correlation),
+        "range_ratio": num(v.range_ratio),
+    }
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,6 +92,18 @@ class SimulationResult:
         Fraction of control periods at the current limit.
     metadata : dict
         What was run (stage, controller, observer, trajectory, seed).
+    limit_cycle : bool
+        The error oscillates on after the transient, over ``t >= metric_start``
+        (:mod:`nanostage.sim.verdicts`): a stable loop may still cycle.
+    tracking : bool or None
+        The measured position follows the reference over ``t >= metric_start``
+        (correlation and range ratio); None when the reference is constant there.
+    metric_start : float
+        Start of the window of ``limit_cycle`` and ``tracking`` (s).
+    verdict_threshold : float
+        Hysteresis of the limit-cycle detector (m), from the plant's sensor.
+    planned_samples : int
+        Control periods the run was to have (more than ``t.size`` if it stopped).
     """
 
     t: np.ndarray
@@ -80,6 +120,42 @@ class SimulationResult:
     reason: str = ""
     saturated_fraction: float = 0.0
     metadata: dict[str, Any] = field(default_factory=dict)
+    limit_cycle: bool = False
+    tracking: bool | None = True
+    metric_start: float = 0.0
+    verdict_threshold: float = 1e-9
+    planned_samples: int = 0
+
+    def __repr__(self) -> str:
+        t_end = float(self.t[-1]) if self.t.size else 0.0
+        verdict = "stable" if self.stable else f"unstable ({self.reason})"
+        return (
+            f"SimulationResult({self.t.size} samples, 0 to {t_end:.6g} s, {verdict}, "
+            f"limit_cycle={self.limit_cycle}, tracking={self.tracking} "
+            f"from t = {self.metric_start:g} s, observer={self.metadata.get('observer')!r})"
+        )
+
+    def verdicts(self, start: float | None = None) -> Verdicts:
+        """Metrics and verdicts over ``t >= start`` (:mod:`nanostage.sim.verdicts`).
+
+        Parameters
+        ----------
+        start : float, optional
+            Start of the window (s); ``metric_start`` if omitted.
+
+        Returns
+        -------
+        Verdicts
+            NRMSE, rms, peak, limit cycle (with its frequency), tracking (with the
+            correlation and range ratio).
+        """
+        start = self.metric_start if start is None else float(start)
+        period = float(self.t[1] - self.t[0]) if self.t.size > 1 else 1.0
+        planned = max(self.planned_samples, self.t.size)
+        return verdicts_of(
+            self.t, self.reference, self.measured_position, start, period,
+            self.verdict_threshold, planned,
+        )
 
     def _window(self, start: float) -> np.ndarray:
         return self.t >= start
@@ -168,15 +244,19 @@ class SimulationResult:
         -------
         dict
             ``nrmse_percent``, ``rms_error_nm``, ``peak_error_nm``, ``stable``, ``reason``,
-            ``saturated_fraction``, ``evaluated_from_s`` and the metadata.
+            the verdicts over the same window (``limit_cycle``, ``limit_cycle_hz``,
+            ``tracking``, ``correlation``, ``range_ratio``), ``saturated_fraction``,
+            ``evaluated_from_s`` and the metadata.
         """
         ok = self.t.size > 1 and np.var(self.reference[self._window(start)]) > 0
+        v = self.verdicts(start)
         return {
             "nrmse_percent": self.nrmse(start) if ok else None,
             "rms_error_nm": self.rms_error(start) * 1e9,
             "peak_error_nm": self.peak_error(start) * 1e9,
             "stable": self.stable,
             "reason": self.reason,
+            **verdict_summary(v),
             "saturated_fraction": self.saturated_fraction,
             "evaluated_from_s": start,
             **self.metadata,

@@ -6,21 +6,26 @@ import numpy as np
 
 from .. import _validate as check
 from ..compensators import Compensator
-from ..compensators import _kernels as compensator_kernels
-from ..compensators._base import pack_none
-from ..control import PID, pid_init
-from ..friction import _kernels as friction_kernels
+from ..control import PID
 from ..stage import Stage
 from ..trajectory import Trajectory
 from . import _loop
+from ._runner import (  # noqa: F401  (the constants: re-exported where they always were)
+    RUNAWAY_FACTOR,
+    RUNAWAY_MIN,
+    SATURATION_TIME,
+    check_duration,
+    check_reference,
+    control_samples,
+    prepare,
+    reference_chunk,
+)
 from .result import SimulationResult
+from .verdicts import verdicts_of
 
-#: the run stops as diverged when the error exceeds this (m) ...
-RUNAWAY_MIN = 1e-3
-#: ... or this many times the reference's range, whichever is larger
-RUNAWAY_FACTOR = 10.0
-#: consecutive time at the current limit that marks a run as saturated (s)
-SATURATION_TIME = 0.1
+#: most control periods :func:`simulate` keeps in memory (10 float64 signals: 320 MB);
+#: longer runs go through :func:`~nanostage.sim.simulate_to`, which streams
+MAX_RESULT_SAMPLES = 4_000_000
 
 
 def reference_at_control_rate(reference: Trajectory, control_rate: float) -> np.ndarray:
@@ -41,13 +46,8 @@ def reference_at_control_rate(reference: Trajectory, control_rate: float) -> np.
     numpy.ndarray
         Reference positions (m), one per control period.
     """
-    n = int(np.floor(reference.t[-1] * control_rate * (1 + 1e-12))) + 1
-    if n < 2:
-        raise ValueError(
-            f"reference must span at least one control period ({1 / control_rate:g} s), "
-            f"got {reference.t[-1]!r} s"
-        )
-    return reference.at(np.arange(n) / control_rate)[0]
+    n = control_samples(reference, control_rate, None)
+    return reference_chunk(reference, control_rate, 0, n)
 
 
 def simulate(
@@ -56,6 +56,9 @@ def simulate(
     controller: PID,
     compensator: Compensator | None = None,
     seed: int = 0,
+    *,
+    duration: float | None = None,
+    metric_start: float = 0.0,
 ) -> SimulationResult:
     """Simulate the plant tracking ``reference`` under PID control, optionally with a
     friction compensator fed forward.
@@ -72,12 +75,17 @@ def simulate(
     compensator's own nominal force constant. The run is deterministic for a given
     ``seed``. A diverging run stops cleanly with ``stable = False``.
 
+    Every control period is kept in memory, at most :data:`MAX_RESULT_SAMPLES`
+    (640 s at 6.25 kHz); :func:`~nanostage.sim.simulate_to` runs longer ones in chunks,
+    streaming a (decimated) trace to a file, bit for bit the same run.
+
     Parameters
     ----------
     plant : Stage
         The simulated plant (its true parameters).
     reference : Trajectory
-        Reference position; sampled at the control instants.
+        Reference position; its exact closed form (``Trajectory.at``) is evaluated at
+        the control instants, so its own sample rate may be lower than the control rate.
     controller : PID
         The feedback controller, designed on the nominal stage.
     compensator : Compensator, optional
@@ -86,11 +94,24 @@ def simulate(
         plant's control period.
     seed : int
         Seed of the noise sources, 0 to 2**32 - 1.
+    duration : float, optional
+        Simulated time (s): the control instants ``k / control_rate <= duration``;
+        ``reference.t[-1]`` if omitted.
+    metric_start : float
+        Start of the window of the verdicts ``limit_cycle`` and ``tracking`` (s), >= 0
+        (see :mod:`nanostage.sim.verdicts`).
 
     Returns
     -------
     SimulationResult
-        Named signals at the control rate, metrics, ``stable`` with its reason.
+        Named signals at the control rate, metrics, ``stable`` with its reason, the
+        ``limit_cycle`` and ``tracking`` verdicts.
+
+    Raises
+    ------
+    ValueError
+        If an argument is out of range, or the run would exceed
+        :data:`MAX_RESULT_SAMPLES` control periods.
 
     Examples
     --------
@@ -98,69 +119,34 @@ def simulate(
     >>> stage = Stage.default()
     >>> ref = sine(amplitude=2e-6, frequency=0.5, duration=0.2, rate=stage.control_rate)
     >>> result = simulate(stage, ref, PID.for_stage(stage))
-    >>> result.stable
-    True
+    >>> result.stable, result.limit_cycle, result.tracking
+    (True, False, True)
     """
     if not isinstance(plant, Stage):
         raise ValueError(f"plant must be a nanostage.Stage, got {type(plant).__name__}")
-    if not isinstance(reference, Trajectory):
+    check_reference(reference)
+    duration = check_duration(duration)
+    metric_start = check.nonnegative("metric_start", metric_start, "s")
+    n = control_samples(reference, plant.control_rate, duration)
+    if n > MAX_RESULT_SAMPLES:
         raise ValueError(
-            f"reference must be a nanostage.Trajectory, got {type(reference).__name__}"
+            f"simulate keeps every control period in memory: {n} periods "
+            f"({n / plant.control_rate:.6g} s at {plant.control_rate:g} Hz) exceed its "
+            f"limit of {MAX_RESULT_SAMPLES}; run it with nanostage.sim.simulate_to, which "
+            "streams a decimated trace to a file"
         )
-    if not isinstance(controller, PID):
-        raise ValueError(f"controller must be a nanostage.PID, got {type(controller).__name__}")
-    if compensator is not None:
-        if not isinstance(compensator, Compensator):
-            raise ValueError(
-                "compensator must be a nanostage.compensators.Compensator or None, "
-                f"got {type(compensator).__name__}"
-            )
-        if abs(compensator.period - plant.control_period) > 1e-12 * plant.control_period:
-            raise ValueError(
-                f"compensator period must equal the plant's control period "
-                f"({plant.control_period!r} s), got {compensator.period!r}"
-            )
-    friction = plant.friction
-    if friction.code not in friction_kernels.CODES:
-        raise ValueError(
-            f"friction model {type(friction).__name__} has kernel code {friction.code!r}, "
-            f"not one of {friction_kernels.CODES}"
-        )
-    seed = check.integer("seed", seed, 0, 2**32 - 1)
-
-    ref = reference_at_control_rate(reference, plant.control_rate)
-    T = plant.control_period
-    if compensator is None:
-        packed = pack_none()
-    else:
-        packed = compensator.pack(float(ref[0]))
-        if packed[0] not in compensator_kernels.CODES:
-            raise ValueError(
-                f"compensator {type(compensator).__name__} packs kernel code {packed[0]!r}, "
-                f"not one of {compensator_kernels.CODES}"
-            )
-    runaway = max(RUNAWAY_MIN, RUNAWAY_FACTOR * float(np.ptp(ref)))
-    sat_limit = max(1, round(SATURATION_TIME / T))
-    trace = np.zeros((ref.size, _loop.N_TRACE))
-    status, n_done, n_sat = _loop.closed_loop(
-        plant.pack(),
-        (friction.code, friction.pack(), friction.initial_state()),
-        (controller.pack(T), pid_init(), controller.output_limit),
-        packed,
-        ref,
-        np.random.default_rng(seed),
-        (runaway, sat_limit),
-        trace,
+    ref = reference_chunk(reference, plant.control_rate, 0, n)
+    run = prepare(
+        plant, reference, controller, compensator, seed, n, float(ref[0]), float(np.ptp(ref))
     )
-    trace = trace[:n_done]
-    reason = ""
-    if status == _loop.DIVERGED:
-        reason = f"diverged at t = {(n_done - 1) * T:.4f} s (non-finite state or runaway error)"
-    elif status == _loop.SATURATED:
-        reason = f"current saturated for more than {SATURATION_TIME:g} s"
+    trace = run.step(ref)
+    n_done = run.done
+    T = run.period
+    t = np.arange(n_done) * T
     y = trace[:, _loop.T_Y]
+    verdicts = verdicts_of(t, trace[:, _loop.T_REF], y, metric_start, T, run.threshold, n)
     return SimulationResult(
-        t=np.arange(n_done) * T,
+        t=t,
         reference=trace[:, _loop.T_REF],
         position=trace[:, _loop.T_X],
         measured_position=y,
@@ -170,8 +156,13 @@ def simulate(
         friction=trace[:, _loop.T_F],
         friction_estimate=trace[:, _loop.T_FHAT],
         innovation=trace[:, _loop.T_INNOV],
-        stable=status == _loop.OK,
-        reason=reason,
-        saturated_fraction=n_sat / max(n_done, 1),
-        metadata={"seed": seed, "observer": "none" if compensator is None else compensator.kind},
+        stable=run.stable,
+        reason=run.reason(),
+        saturated_fraction=run.saturated / max(n_done, 1),
+        metadata=run.metadata(),
+        limit_cycle=verdicts.limit_cycle,
+        tracking=verdicts.tracking,
+        metric_start=metric_start,
+        verdict_threshold=run.threshold,
+        planned_samples=n,
     )
