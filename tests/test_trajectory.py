@@ -467,12 +467,20 @@ def test_sine_refuses_bad_input(field, value, message):
 
 
 def test_absurd_sample_counts_are_refused_before_allocating():
-    assert MAX_SAMPLES == 10**8
+    # 4e6 samples: 5 arrays of 32 MB, inside the 500 MB of any run (docs/simulation.md)
+    assert MAX_SAMPLES == 4 * 10**6
     with pytest.raises(ValueError, match=r"sine would need 1e\+09 samples"):
         sine(1e-6, 1.0, duration=1e5, rate=1e4)
     # a 1 m move at 1 nm/s lasts 1e9 s
     with pytest.raises(ValueError, match=r"point_to_point would need .* samples"):
         point_to_point(1.0, 1e-9, 1.0, 1.0, rate=1.0)
-    # overflowing durations are caught the same way
-    with pytest.raises(ValueError, match="point_to_point would need inf samples"):
-        point_to_point(1e300, 1e-300, 1.0, 1.0, rate=1.0)
+    # limits outside the physical ranges are refused by name before any arithmetic
+    with pytest.raises(ValueError, match=r"\|distance\| must be in \[1e-12, 1000\] m"):
+        point_to_point(1e300, 1e-3, 1.0, 1.0, rate=1.0)
+    with pytest.raises(ValueError, match=r"max_velocity must be in \[1e-12, 1000\] m/s"):
+        point_to_point(1e-3, 1e-300, 1.0, 1.0, rate=1.0)
+    # the jerk whose square underflows (it gave ZeroDivisionError)
+    with pytest.raises(ValueError, match=r"max_jerk must be in \[1e-12, 1e\+09\] m/s\^3"):
+        point_to_point(1e-2, 4e-4, 2e-3, 1e-309, rate=1.0)
+    with pytest.raises(ValueError, match=r"amplitude must be in \[1e-12, 1000\] m"):
+        sine(1e-300, 1.0, duration=1.0, rate=100.0)

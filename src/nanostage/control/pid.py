@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -156,7 +157,8 @@ class PID:
         stage : Stage
             Mass, force constant, delays.
         bandwidth_hz : float
-            Crossover frequency (Hz), below a tenth of the control rate.
+            Crossover frequency (Hz), in [:meth:`min_bandwidth_hz`,
+            :meth:`max_bandwidth_hz`] (at most a tenth of the control rate).
         phase_margin_deg : float
             Phase margin (degrees), in [20, 75].
         integral_ratio : float
@@ -173,7 +175,8 @@ class PID:
         ------
         ValueError
             If no derivative ratio reaches the phase margin (too much delay for the
-            asked bandwidth) or an argument is out of range.
+            asked bandwidth: the message gives :meth:`max_bandwidth_hz`), the gains would
+            underflow (below :meth:`min_bandwidth_hz`) or an argument is out of range.
         """
         from ..stage import Stage  # at call time: nanostage.stage is imported after control
 
@@ -188,43 +191,171 @@ class PID:
         fc = check.in_range(
             "bandwidth_hz", bandwidth_hz, 0.0, stage.control_rate / 10, "Hz", low_open=True
         )
-        pm = math.radians(check.in_range("phase_margin_deg", phase_margin_deg, 20.0, 75.0))
+        pm = check.in_range("phase_margin_deg", phase_margin_deg, 20.0, 75.0)
         beta = check.in_range("integral_ratio", integral_ratio, 2.0, 100.0)
-        wc = 2 * math.pi * fc
-        tau_d = stage.measurement_delay / stage.sensor_rate + 0.5 * stage.control_period
-
-        def margin(a: float) -> float:
-            s = 1j * wc
-            c = 1 + wc / beta / s + (a / wc) * s / (1 + s / (a * wc))
-            # phase margin = 180 deg + arg L(j w_c), arg of the double integrator -180 deg
-            return np.angle(c) - wc * tau_d - pm
-
-        # the derivative filter stays below 0.45 x the control rate (short of Nyquist)
-        a_hi = min(200.0, 0.45 * stage.control_rate / fc)
-        phi = pm + wc * tau_d  # the phase C must add at the crossover
-        if phi >= math.pi / 2 or margin(a_hi) < 0:
+        if not _reachable(stage, fc, pm, beta):
+            high = cls.max_bandwidth_hz(stage, pm, beta)
             raise ValueError(
-                f"phase_margin_deg {phase_margin_deg:g} is not reachable at bandwidth_hz "
-                f"{bandwidth_hz:g} with {tau_d * 1e6:.0f} µs of loop delay and the derivative "
-                "filter below Nyquist; lower either"
+                f"bandwidth_hz must be <= {high:.4g} Hz to reach phase_margin_deg {pm:g} "
+                f"with {_loop_delay(stage) * 1e6:.0f} µs of loop delay and the derivative "
+                f"filter below Nyquist on this stage, got {bandwidth_hz!r}; lower either"
             )
-        # At s = j w_c the shape is c = (2a^2 + 1)/(a^2 + 1) + j (a^3/(a^2 + 1) - 1/beta),
-        # so arg c = phi is the cubic a^3 - (1/beta + 2 t) a^2 - (1/beta + t) = 0 with
-        # t = tan(phi); by Descartes' rule it has exactly one positive root.
-        t = math.tan(phi)
-        roots = np.roots([1.0, -(1.0 / beta + 2.0 * t), 0.0, -(1.0 / beta + t)])
-        a = float(max(r.real for r in roots if abs(r.imag) < 1e-9 * abs(r) and r.real > 0))
-        s = 1j * wc
-        shape = abs(1 + wc / beta / s + (a / wc) * s / (1 + s / (a * wc)))
-        kp = stage.mass * wc**2 / (stage.force_constant * shape)
+        kp, ki, kd, cutoff = _gains(stage, fc, pm, beta)
+        if not _representable(kp, ki, kd, cutoff):
+            low = cls.min_bandwidth_hz(stage, pm, beta)
+            raise ValueError(
+                f"bandwidth_hz must be >= {low:.3g} Hz on this stage (below it the PID "
+                f"gains underflow), got {bandwidth_hz!r}"
+            )
         return cls(
             kp=kp,
-            ki=kp * wc / beta,
-            kd=kp * a / wc,
-            derivative_cutoff_hz=a * fc,
+            ki=ki,
+            kd=kd,
+            derivative_cutoff_hz=cutoff,
             output_limit=stage.current_limit,
             **kwargs,
         )
+
+    @classmethod
+    def max_bandwidth_hz(
+        cls, stage: Stage, phase_margin_deg: float = 45.0, integral_ratio: float = 6.0
+    ) -> float:
+        """Highest crossover :meth:`for_stage` can tune on ``stage`` for this margin (Hz).
+
+        The rule needs the phase ``phase_margin_deg + w_c tau_d`` from the controller at
+        the crossover, with the derivative filter below 0.45 times the control rate; the
+        phase it can give falls as ``w_c`` rises, so the limit is found by bisection
+        (to 1e-12 relative), capped at a tenth of the control rate.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal stage (its delays and control rate).
+        phase_margin_deg : float
+            Phase margin (degrees), in [20, 75].
+        integral_ratio : float
+            ``w_c / w_i``, in [2, 100].
+
+        Returns
+        -------
+        float
+            The largest reachable ``bandwidth_hz`` (535.8 Hz for
+            ``Stage.default()`` at 45 degrees).
+
+        Examples
+        --------
+        >>> from nanostage import PID, Stage
+        >>> round(PID.max_bandwidth_hz(Stage.default()), 1)
+        535.8
+        """
+        pm, beta = _check_design(stage, phase_margin_deg, integral_ratio)
+        top = stage.control_rate / 10
+        if _reachable(stage, top, pm, beta):
+            return top
+        lo, hi = 0.0, top
+        while hi - lo > 1e-12 * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if _reachable(stage, mid, pm, beta) else (lo, mid)
+        return lo
+
+    @classmethod
+    def min_bandwidth_hz(
+        cls, stage: Stage, phase_margin_deg: float = 45.0, integral_ratio: float = 6.0
+    ) -> float:
+        """Lowest crossover at which :meth:`for_stage`'s gains are normal floats (Hz).
+
+        ``kp ~ m w_c^2 / k_A``, ``ki ~ w_c^3`` and ``kd ~ w_c`` underflow at very low
+        crossovers (``1e-300`` Hz gives ``kp = 0``); the bound is found by bisection on
+        ``log(bandwidth_hz)``. A loop tuned near it is representable, not useful: its
+        slider barely moves (the ``tracking`` verdict of a run says so).
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal stage (mass, force constant, delays).
+        phase_margin_deg : float
+            Phase margin (degrees), in [20, 75].
+        integral_ratio : float
+            ``w_c / w_i``, in [2, 100].
+
+        Returns
+        -------
+        float
+            The smallest ``bandwidth_hz`` whose gains and derivative filter are finite
+            normal floats.
+
+        Examples
+        --------
+        >>> from nanostage import PID, Stage
+        >>> PID.min_bandwidth_hz(Stage.default()) < 1e-90
+        True
+        """
+        pm, beta = _check_design(stage, phase_margin_deg, integral_ratio)
+        lo, hi = math.log(1e-320), math.log(stage.control_rate / 10)
+        if not _representable(*_gains(stage, math.exp(hi), pm, beta)):
+            raise ValueError(f"no bandwidth_hz gives representable gains on {stage!r}")
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            if _representable(*_gains(stage, math.exp(mid), pm, beta)):
+                hi = mid
+            else:
+                lo = mid
+        return math.exp(hi)
+
+
+def _check_design(stage, phase_margin_deg, integral_ratio) -> tuple[float, float]:
+    from ..stage import Stage  # at call time: nanostage.stage is imported after control
+
+    if not isinstance(stage, Stage):
+        raise ValueError(f"stage must be a nanostage.Stage, got {type(stage).__name__}")
+    pm = check.in_range("phase_margin_deg", phase_margin_deg, 20.0, 75.0)
+    beta = check.in_range("integral_ratio", integral_ratio, 2.0, 100.0)
+    return pm, beta
+
+
+def _loop_delay(stage) -> float:
+    """``tau_d``: the measurement delay plus half a control period (the ZOH) (s)."""
+    return stage.measurement_delay / stage.sensor_rate + 0.5 * stage.control_period
+
+
+def _shape(wc: float, a: float, beta: float) -> complex:
+    """``C(j w_c) / kp`` of the rule's controller with derivative ratio ``a``."""
+    s = 1j * wc
+    return 1 + wc / beta / s + (a / wc) * s / (1 + s / (a * wc))
+
+
+def _reachable(stage, fc: float, pm_deg: float, beta: float) -> bool:
+    """Whether the rule reaches ``pm_deg`` at crossover ``fc`` (Hz) on ``stage``."""
+    wc = 2 * math.pi * fc
+    pm = math.radians(pm_deg)
+    tau_d = _loop_delay(stage)
+    # the derivative filter stays below 0.45 x the control rate (short of Nyquist)
+    a_hi = min(200.0, 0.45 * stage.control_rate / fc)
+    phi = pm + wc * tau_d  # the phase C must add at the crossover
+    # phase margin = 180 deg + arg L(j w_c), arg of the double integrator -180 deg
+    return phi < math.pi / 2 and np.angle(_shape(wc, a_hi, beta)) - wc * tau_d - pm >= 0
+
+
+def _gains(stage, fc: float, pm_deg: float, beta: float) -> tuple[float, float, float, float]:
+    """``(kp, ki, kd, derivative_cutoff_hz)`` of the rule at a reachable ``fc`` (Hz)."""
+    wc = 2 * math.pi * fc
+    phi = math.radians(pm_deg) + wc * _loop_delay(stage)
+    # At s = j w_c the shape is c = (2a^2 + 1)/(a^2 + 1) + j (a^3/(a^2 + 1) - 1/beta),
+    # so arg c = phi is the cubic a^3 - (1/beta + 2 t) a^2 - (1/beta + t) = 0 with
+    # t = tan(phi); by Descartes' rule it has exactly one positive root.
+    t = math.tan(phi)
+    roots = np.roots([1.0, -(1.0 / beta + 2.0 * t), 0.0, -(1.0 / beta + t)])
+    a = float(max(r.real for r in roots if abs(r.imag) < 1e-9 * abs(r) and r.real > 0))
+    # |L(j w_c)| = 1: kp k_A |c| / (m w_c^2) = 1
+    kp = stage.mass * wc**2 / (stage.force_constant * abs(_shape(wc, a, beta)))
+    return kp, kp * wc / beta, kp * a / wc, a * fc
+
+
+def _representable(kp: float, ki: float, kd: float, cutoff: float) -> bool:
+    """All gains, the cutoff and its time constant finite normal floats."""
+    tiny = sys.float_info.min
+    values = (kp, ki, kd, cutoff, 1.0 / (2.0 * math.pi * cutoff) if cutoff > 0 else 0.0)
+    return all(math.isfinite(x) and x >= tiny for x in values)
 
 
 def pid_init() -> np.ndarray:

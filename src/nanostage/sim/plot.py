@@ -56,6 +56,31 @@ def plot_tracking(result, axes=None):
     matplotlib.figure.Figure
         The figure.
     """
+    signals = {
+        name: envelope(result.t, getattr(result, name))
+        for name in ("reference", "measured_position", "error")
+    }
+    return draw_tracking(signals, result.metadata.get("label", ""), axes)
+
+
+def draw_tracking(signals, title: str = "", axes=None):
+    """Draw the tracking plot from ``(t, value)`` pairs already thinned for plotting.
+
+    Parameters
+    ----------
+    signals : dict
+        ``reference``, ``measured_position`` and ``error`` to ``(t, value)`` in s and m
+        (e.g. :func:`envelope` of each, or a streamed run's envelope).
+    title : str
+        Title of the upper axes ("" for none).
+    axes : sequence of matplotlib.axes.Axes, optional
+        Two axes to draw into; a new figure if omitted.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure.
+    """
     import matplotlib.pyplot as plt
 
     if axes is None:
@@ -63,16 +88,18 @@ def plot_tracking(result, axes=None):
     else:
         fig = axes[0].figure
     ax_x, ax_e = axes
-    ax_x.plot(*envelope(result.t, result.reference * 1e9), "k--", lw=1, label="reference")
-    ax_x.plot(*envelope(result.t, result.measured_position * 1e9), lw=1, label="position")
+    t, r = signals["reference"]
+    ax_x.plot(t, r * 1e9, "k--", lw=1, label="reference")
+    t, y = signals["measured_position"]
+    ax_x.plot(t, y * 1e9, lw=1, label="position")
     ax_x.set_ylabel("position (nm)")
     ax_x.legend(loc="upper right", fontsize=8)
     ax_x.grid(alpha=0.3)
-    ax_e.plot(*envelope(result.t, result.error * 1e9), lw=0.8, color="C3")
+    t, e = signals["error"]
+    ax_e.plot(t, e * 1e9, lw=0.8, color="C3")
     ax_e.set_ylabel("error (nm)")
     ax_e.set_xlabel("time (s)")
     ax_e.grid(alpha=0.3)
-    title = result.metadata.get("label", "")
     if title:
         ax_x.set_title(title)
     return fig

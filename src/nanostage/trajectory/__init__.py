@@ -14,7 +14,7 @@ closed form between samples) and ``.plot()``.
 """
 
 from ._trajectory import MAX_SAMPLES, Trajectory  # noqa: F401  (MAX_SAMPLES: the cap)
-from .point_to_point import point_to_point
+from .point_to_point import move_duration, point_to_point
 from .sine import sine
 
-__all__ = ["Trajectory", "point_to_point", "sine"]
+__all__ = ["Trajectory", "move_duration", "point_to_point", "sine"]

@@ -10,8 +10,28 @@ import numpy as np
 
 from .. import _validate as check
 
-#: Largest number of samples a generator will allocate (5 float64 arrays of 0.8 GB each).
-MAX_SAMPLES = 100_000_000
+#: Largest number of samples a generator will allocate: 5 float64 arrays of 32 MB each
+#: (and about as much again while they are computed), so a trajectory stays well inside
+#: a 500 MB run. ``simulate`` evaluates the exact closed form (``Trajectory.at``) at the
+#: control instants, so a long reference sampled at a lower rate simulates the same.
+MAX_SAMPLES = 4_000_000
+#: physical range of a length, a speed, an acceleration and a jerk (SI): a picometre
+#: (below any interferometer's resolution) up to a kilometre; outside it the double-S
+#: arithmetic over- or underflows (a 1e-309 m/s^3 jerk squared is 0)
+LENGTH_RANGE = (1e-12, 1e3)
+VELOCITY_RANGE = (1e-12, 1e3)
+ACCELERATION_RANGE = (1e-12, 1e6)
+JERK_RANGE = (1e-12, 1e9)
+
+
+def physical(name: str, value: float, bounds: tuple[float, float], unit: str) -> float:
+    """``value`` (already checked > 0) within ``bounds``, or a ValueError naming it."""
+    low, high = bounds
+    if not low <= value <= high:
+        raise ValueError(
+            f"{name} must be in [{low:g}, {high:g}] {unit} (a physical range), got {value!r}"
+        )
+    return value
 
 _SIGNALS = ("t", "position", "velocity", "acceleration", "jerk")
 
@@ -21,7 +41,9 @@ def check_sample_count(name: str, n: float, duration: float, rate: float) -> Non
     if not n <= MAX_SAMPLES:  # also catches inf and NaN
         raise ValueError(
             f"{name} would need {n:.6g} samples ({duration:.6g} s at {rate:.6g} Hz); "
-            f"at most {MAX_SAMPLES:.0e} are allowed: lower the rate or the duration"
+            f"at most {MAX_SAMPLES:.0e} are allowed: lower the rate or the duration "
+            "(simulate evaluates the exact closed form at the control instants, so a "
+            "reference at a lower rate simulates the same)"
         )
 
 

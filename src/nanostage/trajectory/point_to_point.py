@@ -6,7 +6,84 @@ import numpy as np
 
 from .. import _validate as check
 from ._profile import Piecewise
-from ._trajectory import Trajectory, end_inclusive_count, time_grid
+from ._trajectory import (
+    ACCELERATION_RANGE,
+    JERK_RANGE,
+    LENGTH_RANGE,
+    VELOCITY_RANGE,
+    Trajectory,
+    end_inclusive_count,
+    physical,
+    time_grid,
+)
+
+
+def _profile(
+    distance, max_velocity, max_acceleration, max_jerk, dwell, return_trip, origin_dwell
+) -> Piecewise:
+    """Validate the move's arguments and build its exact piecewise profile."""
+    distance = check.finite("distance", distance, "m")
+    if distance == 0.0:
+        raise ValueError(f"distance must be != 0 m, got {distance!r}")
+    physical("|distance|", abs(distance), LENGTH_RANGE, "m")
+    limits = (
+        physical(
+            "max_velocity",
+            check.positive("max_velocity", max_velocity, "m/s"),
+            VELOCITY_RANGE,
+            "m/s",
+        ),
+        physical(
+            "max_acceleration",
+            check.positive("max_acceleration", max_acceleration, "m/s^2"),
+            ACCELERATION_RANGE,
+            "m/s^2",
+        ),
+        physical(
+            "max_jerk", check.positive("max_jerk", max_jerk, "m/s^3"), JERK_RANGE, "m/s^3"
+        ),
+    )
+    dwell = check.nonnegative("dwell", dwell, "s")
+    origin_dwell = check.nonnegative("origin_dwell", origin_dwell, "s")
+    if not isinstance(return_trip, bool | np.bool_):
+        raise ValueError(f"return_trip must be True or False, got {return_trip!r}")
+    pieces: list[tuple] = [("rest", origin_dwell), ("move", distance, *limits), ("rest", dwell)]
+    if return_trip:
+        pieces += [("move", -distance, *limits), ("rest", origin_dwell)]
+    return Piecewise.build(pieces)
+
+
+def move_duration(
+    distance: float,
+    max_velocity: float,
+    max_acceleration: float,
+    max_jerk: float,
+    dwell: float = 0.0,
+    return_trip: bool = False,
+    *,
+    origin_dwell: float = 0.0,
+) -> float:
+    """Exact duration (s) of :func:`point_to_point` with these arguments, nothing sampled.
+
+    Parameters
+    ----------
+    distance, max_velocity, max_acceleration, max_jerk, dwell, return_trip, origin_dwell
+        As for :func:`point_to_point`.
+
+    Returns
+    -------
+    float
+        Moves and rests (s), the ``duration`` of the trajectory.
+
+    Examples
+    --------
+    >>> from nanostage.trajectory import move_duration
+    >>> round(move_duration(1e-2, 4e-4, 2e-3, 3e-4, dwell=5.0, return_trip=True), 6)
+    59.618802
+    """
+    return _profile(
+        distance, max_velocity, max_acceleration, max_jerk, dwell, return_trip, origin_dwell
+    ).duration
 
 
 def point_to_point(
@@ -41,13 +118,13 @@ def point_to_point(
     Parameters
     ----------
     distance : float
-        Signed move length (m), finite and non-zero.
+        Signed move length (m), ``|distance|`` in [1e-12, 1e3].
     max_velocity : float
-        Velocity limit ``v_max`` (m/s), > 0.
+        Velocity limit ``v_max`` (m/s), in [1e-12, 1e3].
     max_acceleration : float
-        Acceleration limit ``a_max`` (m/s^2), > 0.
+        Acceleration limit ``a_max`` (m/s^2), in [1e-12, 1e6].
     max_jerk : float
-        Jerk limit ``j_max`` (m/s^3), > 0.
+        Jerk limit ``j_max`` (m/s^3), in [1e-12, 1e9].
     rate : float
         Sampling rate (Hz), > 0.
     dwell : float
@@ -71,8 +148,9 @@ def point_to_point(
     Raises
     ------
     ValueError
-        If an argument is out of range, or the trajectory would need more than
-        ``1e8`` samples.
+        If an argument is out of its range (the physical ranges above: outside them the
+        arithmetic of the move over- or underflows), or the trajectory would need more
+        than :data:`~nanostage.trajectory.MAX_SAMPLES` (4e6) samples.
 
     References
     ----------
@@ -94,25 +172,10 @@ def point_to_point(
     >>> round(float(a), 10)  # the peak, sqrt(v_max j_max)
     0.0003464102
     """
-    distance = check.finite("distance", distance, "m")
-    if distance == 0.0:
-        raise ValueError(f"distance must be != 0 m, got {distance!r}")
-    limits = (
-        check.positive("max_velocity", max_velocity, "m/s"),
-        check.positive("max_acceleration", max_acceleration, "m/s^2"),
-        check.positive("max_jerk", max_jerk, "m/s^3"),
-    )
     rate = check.positive("rate", rate, "Hz")
-    dwell = check.nonnegative("dwell", dwell, "s")
-    origin_dwell = check.nonnegative("origin_dwell", origin_dwell, "s")
-    if not isinstance(return_trip, bool | np.bool_):
-        raise ValueError(f"return_trip must be True or False, got {return_trip!r}")
-    return_trip = bool(return_trip)
-
-    pieces: list[tuple] = [("rest", origin_dwell), ("move", distance, *limits), ("rest", dwell)]
-    if return_trip:
-        pieces += [("move", -distance, *limits), ("rest", origin_dwell)]
-    profile = Piecewise.build(pieces)
+    profile = _profile(
+        distance, max_velocity, max_acceleration, max_jerk, dwell, return_trip, origin_dwell
+    )
     duration = profile.duration
     n = end_inclusive_count(duration, rate, "point_to_point")
     t = time_grid(n, rate)

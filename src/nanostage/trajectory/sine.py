@@ -8,7 +8,7 @@ from functools import partial
 import numpy as np
 
 from .. import _validate as check
-from ._trajectory import Trajectory, check_sample_count, time_grid
+from ._trajectory import LENGTH_RANGE, Trajectory, check_sample_count, physical, time_grid
 
 
 def _sine_state(
@@ -39,7 +39,7 @@ def sine(amplitude: float, frequency: float, duration: float, rate: float) -> Tr
     Parameters
     ----------
     amplitude : float
-        Amplitude ``a`` (m), > 0.
+        Amplitude ``a`` (m), in [1e-12, 1e3] (a picometre to a kilometre).
     frequency : float
         Frequency ``f`` (Hz), in ``(0, rate / 2)`` (below the Nyquist frequency).
     duration : float
@@ -55,7 +55,8 @@ def sine(amplitude: float, frequency: float, duration: float, rate: float) -> Tr
     Raises
     ------
     ValueError
-        If an argument is out of range, or the sample count is below 2 or above 1e8.
+        If an argument is out of range, or the sample count is below 2 or above
+        :data:`~nanostage.trajectory.MAX_SAMPLES` (4e6).
 
     Examples
     --------
@@ -65,7 +66,9 @@ def sine(amplitude: float, frequency: float, duration: float, rate: float) -> Tr
     (4000, 1.5707963e-05)
     """
     rate = check.positive("rate", rate, "Hz")
-    amplitude = check.positive("amplitude", amplitude, "m")
+    amplitude = physical(
+        "amplitude", check.positive("amplitude", amplitude, "m"), LENGTH_RANGE, "m"
+    )
     frequency = check.in_range(
         "frequency", frequency, 0.0, rate / 2.0, "Hz", low_open=True, high_open=True
     )
