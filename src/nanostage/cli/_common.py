@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -26,6 +27,34 @@ class Parser(argparse.ArgumentParser):
             What argparse found wrong.
         """
         raise UsageError(message)
+
+
+#: what argparse must read as a (negative) value, not an option: -1e5, -.5, -inf, -nan
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+)
+
+
+def accept_negative_numbers(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Make ``parser`` read ``-1e5``, ``-inf`` or ``-nan`` after an option as its value.
+
+    argparse takes a word starting with ``-`` for an option unless it looks like a plain
+    negative number (``-5``, ``-0.5``); with this, exponents and non-finite spellings count
+    too, so :func:`number` sees them and refuses them with the option's range. Only for
+    parsers none of whose options look like a negative number.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A (sub)parser.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The same parser.
+    """
+    parser._negative_number_matcher = _NEGATIVE_NUMBER
+    return parser
 
 
 def number(low: float, high: float, *, low_open: bool = False, integer: bool = False):

@@ -1,85 +1,129 @@
-"""``nanostage simulate``: one closed-loop run, PID with or without the observer."""
+"""``nanostage simulate``: one closed-loop run, PID with or without the observer.
+
+The run streams (:func:`nanostage.sim.simulate_to`): the loop runs in chunks, the trace is
+written chunk by chunk (every period, or decimated by ``--trace-rate``, or not at all with
+``--no-trace``), metrics and verdicts are kept in one pass, the plot is drawn from a
+min/max envelope, so any legal run stays within about 500 MB
+(``benchmarks/bench_memory.py``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
 from typing import Any
 
-from ._common import NM, UsageError, existing_file, number, out_dir
+from ._common import NM, UsageError, accept_negative_numbers, existing_file, number, out_dir
 
 #: shortest amplitude or distance (nm): below it a reference's variance underflows the
 #: NRMSE (paper eq. 8) and no interferometer resolves it
 MIN_LENGTH_NM = 1e-3
+#: smallest velocity, acceleration and jerk limit (nm/s^k): the trajectory's physical
+#: floor of 1e-12 in SI (below it the double-S arithmetic underflows)
+MIN_LIMIT_NM = 1e-3
+#: longest simulated run (s): an hour of the loop, about 2 minutes of computing
+MAX_DURATION_S = 3600.0
+#: most samples of the reference trajectory itself (it is sampled at the control rate up
+#: to this, more coarsely beyond: the loop evaluates its exact closed form anyway)
+REFERENCE_SAMPLES = 1_000_000
+
+
+def _reference_rate(duration: float, rate: float) -> float:
+    """The control rate, or an integer fraction of it keeping the reference small."""
+    return rate / max(1, math.ceil(duration * rate / REFERENCE_SAMPLES))
 
 
 def _reference(args: argparse.Namespace, rate: float):
-    from ..trajectory import point_to_point, sine
+    from ..trajectory import move_duration, point_to_point, sine
+    from ..trajectory._trajectory import grid_count
 
     if args.trajectory == "sine":
         duration = args.duration_s if args.duration_s is not None else 2.0 / args.frequency_hz
-        if duration * rate < 2:
+        if duration > MAX_DURATION_S:
+            raise UsageError(
+                f"--frequency-hz {args.frequency_hz:g} gives a default --duration-s of two "
+                f"periods, {duration:g} s, above the limit of {MAX_DURATION_S:g} s: raise "
+                "--frequency-hz or give --duration-s"
+            )
+        n = round(duration * rate)
+        if n < 2:
             raise UsageError("--duration-s is shorter than two control periods")
-        ref = sine(args.amplitude_nm * NM, args.frequency_hz, duration, rate)
+        ref = sine(
+            args.amplitude_nm * NM, args.frequency_hz, duration, _reference_rate(duration, rate)
+        )
         # from the second period on: the start-up transient is left out
         period = 1.0 / args.frequency_hz
-        start = period if ref.duration >= 2 * period else 0.0
+        start = period if n / rate >= 2 * period else 0.0
         label = f"sine {args.amplitude_nm:g} nm, {args.frequency_hz:g} Hz"
-        return (
-            ref,
-            start,
-            {
-                "trajectory": "sine",
-                "amplitude_nm": args.amplitude_nm,
-                "frequency_hz": args.frequency_hz,
-            },
-            label,
-        )
+        meta = {
+            "trajectory": "sine",
+            "amplitude_nm": args.amplitude_nm,
+            "frequency_hz": args.frequency_hz,
+        }
+        # the control instants of the sine sampled at the control rate: k < n
+        return ref, (n - 1) / rate, start, meta, label
     if abs(args.distance_nm) < MIN_LENGTH_NM:
         raise UsageError(
             f"--distance-nm must be at least {MIN_LENGTH_NM:g} nm in magnitude, "
             f"got {args.distance_nm:g}"
         )
-    ref = point_to_point(
+    move = (
         args.distance_nm * NM,
         args.max_velocity_nm_s * NM,
         args.max_acceleration_nm_s2 * NM,
         args.max_jerk_nm_s3 * NM,
-        rate,
-        dwell=args.dwell_s,
-        return_trip=not args.no_return,
-        origin_dwell=args.dwell_s,
     )
-    if args.duration_s is not None and args.duration_s < ref.duration:
+    rests = {"dwell": args.dwell_s, "return_trip": not args.no_return}
+    duration = move_duration(*move, **rests, origin_dwell=args.dwell_s)
+    if duration > MAX_DURATION_S:
         raise UsageError(
-            f"--duration-s must be >= the move's duration ({ref.duration:.3f} s) for "
+            f"--trajectory linear lasts {duration:.6g} s (--distance-nm {args.distance_nm:g} "
+            f"at --max-velocity-nm-s {args.max_velocity_nm_s:g}, --max-acceleration-nm-s2 "
+            f"{args.max_acceleration_nm_s2:g}, --max-jerk-nm-s3 {args.max_jerk_nm_s3:g}, "
+            f"--dwell-s {args.dwell_s:g}), above the limit of {MAX_DURATION_S:g} s"
+        )
+    if args.duration_s is not None and args.duration_s < duration:
+        raise UsageError(
+            f"--duration-s must be >= the move's duration ({duration:.3f} s) for "
             f"--trajectory linear, got {args.duration_s:g}"
         )
+    ref = point_to_point(*move, _reference_rate(duration, rate), **rests, origin_dwell=args.dwell_s)
     label = f"linear {args.distance_nm:g} nm" + ("" if args.no_return else " with return")
-    return (
-        ref,
-        0.0,
-        {
-            "trajectory": "linear",
-            "distance_nm": args.distance_nm,
-            "max_velocity_nm_s": args.max_velocity_nm_s,
-            "max_acceleration_nm_s2": args.max_acceleration_nm_s2,
-            "max_jerk_nm_s3": args.max_jerk_nm_s3,
-            "dwell_s": args.dwell_s,
-            "return_trip": not args.no_return,
-        },
-        label,
-    )
+    meta = {
+        "trajectory": "linear",
+        "distance_nm": args.distance_nm,
+        "max_velocity_nm_s": args.max_velocity_nm_s,
+        "max_acceleration_nm_s2": args.max_acceleration_nm_s2,
+        "max_jerk_nm_s3": args.max_jerk_nm_s3,
+        "dwell_s": args.dwell_s,
+        "return_trip": not args.no_return,
+    }
+    # the control instants of the move sampled at the control rate: up to its first
+    # sample at or after the end of the move
+    return ref, (grid_count(duration, rate) - 1) / rate, 0.0, meta, label
+
+
+def _controller(args: argparse.Namespace, stage):
+    from ..control import PID
+
+    low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
+    if not low <= args.bandwidth_hz <= high:
+        raise UsageError(
+            f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage (phase "
+            f"margin 45 deg: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got "
+            f"{args.bandwidth_hz:g}"
+        )
+    return PID.for_stage(stage, args.bandwidth_hz)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from .._version import __version__
-    from ..control import PID
     from ..io import atomic_write_text, staged_directory
-    from ..sim import simulate
+    from ..sim import simulate_to
     from ..stage import Stage
 
     # the controller is designed on the nominal stage; the plant is what is simulated
@@ -90,8 +134,13 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
             f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
         )
-    ref, start, traj_meta, label = _reference(args, stage.control_rate)
-    pid = PID.for_stage(stage, args.bandwidth_hz)
+    if args.trace_rate is not None and args.trace_rate > stage.control_rate:
+        raise UsageError(
+            f"--trace-rate must be in (0, {stage.control_rate:g}] Hz (the control rate), "
+            f"got {args.trace_rate:g}"
+        )
+    ref, end, start, traj_meta, label = _reference(args, stage.control_rate)
+    pid = _controller(args, stage)
     observer = None
     if args.observer != "none":
         from ._reproduce import load_configs
@@ -99,41 +148,57 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         constant, adaptive = load_configs(args.observer_config)
         cfg = adaptive if args.observer == "kalman-adaptive" else constant
         observer = cfg.build(stage.mass, stage.force_constant, stage.control_period)
-    result = simulate(plant, ref, pid, observer, seed=args.seed)
-    summary: dict[str, Any] = {
-        **result.summary(start),
-        "observer": args.observer,
-        **traj_meta,
-        "seed": args.seed,
-        "bandwidth_hz": args.bandwidth_hz,
-        "controller": {
-            "kp": pid.kp,
-            "ki": pid.ki,
-            "kd": pid.kd,
-            "derivative_cutoff_hz": pid.derivative_cutoff_hz,
-        },
-        "stage": stage.to_dict(),
-        "plant": plant.to_dict(),
-        "nanostage_version": __version__,
-    }
-    fig = result.plot()
-    fig.axes[0].set_title(f"{label}, PID" + ("" if observer is None else f" + {args.observer}"))
+    trace_name = None if args.no_trace else f"trace.{args.trace_format}"
     with staged_directory(args.out) as out:
-        if args.trace_format == "parquet":
-            result.to_frame().to_parquet(out / "trace.parquet")
-        else:
-            result.write_csv(out / "trace.csv")
+        run = simulate_to(
+            None if trace_name is None else out / trace_name,
+            plant,
+            ref,
+            pid,
+            observer,
+            seed=args.seed,
+            duration=end,
+            trace_rate=args.trace_rate,
+            metric_start=start,
+        )
+        summary: dict[str, Any] = {
+            **run.summary(),
+            "observer": args.observer,
+            **traj_meta,
+            "seed": args.seed,
+            "bandwidth_hz": args.bandwidth_hz,
+            "controller": {
+                "kp": pid.kp,
+                "ki": pid.ki,
+                "kd": pid.kd,
+                "derivative_cutoff_hz": pid.derivative_cutoff_hz,
+            },
+            "stage": stage.to_dict(),
+            "plant": plant.to_dict(),
+            "nanostage_version": __version__,
+        }
+        summary.pop("trace_rate_hz", None)
+        summary["trace"] = trace_name
+        summary["trace_rate_hz"] = None if trace_name is None else run.trace_rate
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+        fig = run.plot()
+        fig.axes[0].set_title(f"{label}, PID" + ("" if observer is None else f" + {args.observer}"))
         fig.savefig(out / "tracking.png", dpi=110)
-    plt.close(fig)
+        plt.close(fig)
     nrmse = summary["nrmse_percent"]
     nrmse_text = "n/a" if nrmse is None else f"{nrmse:.3g} %"
+    cycle = "no"
+    if run.limit_cycle:
+        cycle = f"yes ({run.verdicts.limit_cycle_hz:.3g} Hz)"
+    tracking = {True: "yes", False: "NO", None: "n/a"}[run.tracking]
     print(
         f"{label}, observer {args.observer}: NRMSE {nrmse_text} (from t = {start:g} s), "
         f"rms {summary['rms_error_nm']:.2f} nm, peak {summary['peak_error_nm']:.2f} nm, "
-        f"stable {result.stable}{' (' + result.reason + ')' if result.reason else ''}"
+        f"stable {run.stable}{' (' + run.reason + ')' if run.reason else ''}, "
+        f"limit cycle {cycle}, tracking {tracking}"
     )
-    print(f"wrote {args.out}/summary.json, trace.{args.trace_format}, tracking.png")
+    files = ["summary.json"] + ([] if trace_name is None else [trace_name]) + ["tracking.png"]
+    print(f"wrote {args.out}/" + ", ".join(files))
     return 0
 
 
@@ -148,6 +213,7 @@ def add_parser(sub) -> None:
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
     sim = sub.add_parser("simulate", help="closed-loop run: PID with or without the observer")
+    accept_negative_numbers(sim)
     sim.add_argument(
         "--stage",
         type=existing_file,
@@ -167,9 +233,9 @@ def add_parser(sub) -> None:
         default=1e7,
         help=f"linear move distance (nm), at least {MIN_LENGTH_NM:g} nm in magnitude",
     )
-    sim.add_argument("--max-velocity-nm-s", type=number(0, 1e9, low_open=True), default=4e5)
-    sim.add_argument("--max-acceleration-nm-s2", type=number(0, 1e10, low_open=True), default=2e6)
-    sim.add_argument("--max-jerk-nm-s3", type=number(0, 1e12, low_open=True), default=3e5)
+    sim.add_argument("--max-velocity-nm-s", type=number(MIN_LIMIT_NM, 1e9), default=4e5)
+    sim.add_argument("--max-acceleration-nm-s2", type=number(MIN_LIMIT_NM, 1e10), default=2e6)
+    sim.add_argument("--max-jerk-nm-s3", type=number(MIN_LIMIT_NM, 1e12), default=3e5)
     sim.add_argument(
         "--dwell-s",
         type=number(0, 600),
@@ -186,12 +252,26 @@ def add_parser(sub) -> None:
     )
     sim.add_argument(
         "--bandwidth-hz",
-        type=number(0, 625, low_open=True),
+        type=number(0, 1e9, low_open=True),
         default=DEFAULT_BANDWIDTH_HZ,
-        help="PID crossover for PID.for_stage (Hz)",
+        help="PID crossover for PID.for_stage (Hz), within the stage's reachable range "
+        "(PID.min_bandwidth_hz to PID.max_bandwidth_hz: up to 535.8 Hz on the default stage)",
     )
-    sim.add_argument("--duration-s", type=number(0, 3600, low_open=True), default=None)
+    sim.add_argument(
+        "--duration-s",
+        type=number(0, MAX_DURATION_S, low_open=True),
+        default=None,
+        help=f"simulated time (s), at most {MAX_DURATION_S:g}; a linear move must fit in it",
+    )
     sim.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
     sim.add_argument("--trace-format", choices=["csv", "parquet"], default="csv")
+    sim.add_argument(
+        "--trace-rate",
+        type=number(0, 1e9, low_open=True),
+        default=None,
+        help="write every q-th control period to the trace, q = floor(control rate / HZ) "
+        "(default: every period); the metrics use every period",
+    )
+    sim.add_argument("--no-trace", action="store_true", help="write no trace file")
     sim.add_argument("--out", type=out_dir, default=Path("nanostage-output"))
     sim.set_defaults(func=_cmd_simulate)

@@ -72,8 +72,15 @@ class Run:
         """Run the next ``ref.size`` periods; the trace rows done (fewer if it stopped)."""
         trace = np.zeros((ref.size, _loop.N_TRACE))
         status, n_done, n_sat = _loop.closed_loop(
-            self.sp, self.friction, self.pid, self.compensator, ref, self.rng, self.limits,
-            trace, self.carry,
+            self.sp,
+            self.friction,
+            self.pid,
+            self.compensator,
+            ref,
+            self.rng,
+            self.limits,
+            trace,
+            self.carry,
         )
         self.done += n_done
         self.status = status
@@ -98,9 +105,10 @@ class Run:
         if self.status == _loop.INTEGRATION:
             dt = 1.0 / (self.plant.sensor_rate * self.plant.substeps)
             return (
-                f"the plant integration diverged at t = {t_end:.4f} s (the slider's velocity "
-                f"alternated in sign and grew over consecutive substeps of {dt:.3g} s): raise "
-                f"substeps (now {self.plant.substeps}, at most 1000)"
+                f"the plant integration diverged: raise substeps (now "
+                f"{self.plant.substeps}, at most 1000; at t = {t_end:.4f} s the slider's "
+                f"velocity alternated in sign and grew over consecutive substeps of "
+                f"{dt:.3g} s)"
             )
         if self.status == _loop.SATURATED:
             return f"current saturated for more than {SATURATION_TIME:g} s"

@@ -153,8 +153,13 @@ class SimulationResult:
         period = float(self.t[1] - self.t[0]) if self.t.size > 1 else 1.0
         planned = max(self.planned_samples, self.t.size)
         return verdicts_of(
-            self.t, self.reference, self.measured_position, start, period,
-            self.verdict_threshold, planned,
+            self.t,
+            self.reference,
+            self.measured_position,
+            start,
+            period,
+            self.verdict_threshold,
+            planned,
         )
 
     def _window(self, start: float) -> np.ndarray:

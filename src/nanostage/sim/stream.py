@@ -73,7 +73,7 @@ class _FileTrace:
         self.tmp = Path(tmp)
         self.writer: Any = None
         if kind == ".csv":
-            self.handle = open(self.tmp, "w", encoding="utf-8", newline="")  # noqa: SIM115
+            self.handle = open(self.tmp, "w", encoding="utf-8", newline="")
             self.handle.write(",".join(f"{n} [{u}]" for n, u in SIGNALS.items()) + "\n")
         else:
             try:
@@ -346,7 +346,15 @@ def simulate_to(
         sink = file_trace
     try:
         result = _stream(
-            sink, plant, reference, controller, compensator, seed, n, every, metric_start,
+            sink,
+            plant,
+            reference,
+            controller,
+            compensator,
+            seed,
+            n,
+            every,
+            metric_start,
             chunk_samples,
         )
     except BaseException:

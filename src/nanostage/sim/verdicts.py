@@ -161,8 +161,12 @@ class RunStats:
         self.start = float(start)
         self.period = float(period)
         self.threshold = float(threshold)
-        times = np.arange(n_planned) * self.period
-        first = int(np.searchsorted(times, self.start, side="left"))
+        # the first sample in the window, k * period >= start, decided by the float grid
+        first = min(n_planned, max(0, math.ceil(self.start / self.period)))
+        while first > 0 and (first - 1) * self.period >= self.start:
+            first -= 1
+        while first < n_planned and first * self.period < self.start:
+            first += 1
         self.k_mid = first + (n_planned - first) // 2
         self.mid_time = self.k_mid * self.period
         self.end_time = n_planned * self.period
@@ -237,8 +241,9 @@ class RunStats:
         n = self.n
         nan = math.nan
         if n == 0:
-            return Verdicts(self.start, 0, None, nan, nan, False, nan, 0, 0, None, nan, nan,
-                            self.threshold)
+            return Verdicts(
+                self.start, 0, None, nan, nan, False, nan, 0, 0, None, nan, nan, self.threshold
+            )
         var_r = self.m2_r / n
         nrmse = math.sqrt(self.sum_e2 / n / var_r) * 100.0 if var_r > 0.0 else None
         err_late = int(self.err_state[R_COUNT] - self.err_before_mid)
@@ -279,8 +284,15 @@ class RunStats:
         )
 
 
-def verdicts_of(t: np.ndarray, reference: np.ndarray, measured: np.ndarray, start: float,
-                period: float, threshold: float, n_planned: int | None = None) -> Verdicts:
+def verdicts_of(
+    t: np.ndarray,
+    reference: np.ndarray,
+    measured: np.ndarray,
+    start: float,
+    period: float,
+    threshold: float,
+    n_planned: int | None = None,
+) -> Verdicts:
     """Metrics and verdicts of whole arrays (one chunk of :class:`RunStats`).
 
     Parameters

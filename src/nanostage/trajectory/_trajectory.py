@@ -33,6 +33,7 @@ def physical(name: str, value: float, bounds: tuple[float, float], unit: str) ->
         )
     return value
 
+
 _SIGNALS = ("t", "position", "velocity", "acceleration", "jerk")
 
 
@@ -50,6 +51,11 @@ def check_sample_count(name: str, n: float, duration: float, rate: float) -> Non
 def end_inclusive_count(duration: float, rate: float, name: str) -> int:
     """Smallest ``n`` such that the grid ``k / rate``, ``k < n``, reaches ``duration``."""
     check_sample_count(name, duration * rate + 1.0, duration, rate)
+    return grid_count(duration, rate)
+
+
+def grid_count(duration: float, rate: float) -> int:
+    """:func:`end_inclusive_count` without the sample cap (nothing is allocated)."""
     n = math.ceil(duration * rate) + 1
     # the float grid decides: t[-1] = (n - 1) / rate >= duration, t[-2] < duration
     while (n - 1) / rate < duration:

@@ -39,9 +39,7 @@ def _profile(
             ACCELERATION_RANGE,
             "m/s^2",
         ),
-        physical(
-            "max_jerk", check.positive("max_jerk", max_jerk, "m/s^3"), JERK_RANGE, "m/s^3"
-        ),
+        physical("max_jerk", check.positive("max_jerk", max_jerk, "m/s^3"), JERK_RANGE, "m/s^3"),
     )
     dwell = check.nonnegative("dwell", dwell, "s")
     origin_dwell = check.nonnegative("origin_dwell", origin_dwell, "s")
