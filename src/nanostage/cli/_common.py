@@ -15,6 +15,12 @@ class UsageError(Exception):
     """Bad command-line input; reported in one line with exit status 2."""
 
 
+#: what argparse must read as a (negative) value, not an option: -1e5, -.5, -inf, -nan
+_NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
+)
+
+
 class Parser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors raise :class:`UsageError` (no usage block).
 
@@ -24,9 +30,8 @@ class Parser(argparse.ArgumentParser):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self._negative_number_matcher = re.compile(
-            r"^-(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?$|^-(?:inf|infinity|nan)$", re.IGNORECASE
-        )
+        # none of nanostage's options looks like a negative number, so this is safe
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str):
         """Raise :class:`UsageError` with ``message`` instead of printing and exiting.
