@@ -170,7 +170,7 @@ def test_cli_reads_negative_exponents_as_values(tmp_path):
     assert main(argv) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["distance_nm"] == -1000.0 and summary["trace"] is None
-    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "tracking.png"]
+    assert sorted(p.name for p in out.iterdir()) == ["run.json", "summary.json", "tracking.png"]
 
 
 def test_cli_trace_rate_and_the_full_trace_agree(tmp_path):
