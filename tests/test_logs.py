@@ -13,6 +13,7 @@ import pytest
 import scipy.io
 
 from nanostage.io import Log, load_log
+from nanostage.io.logs import MIN_SAMPLES
 
 
 def write_csv(path, header, rows):
@@ -21,7 +22,7 @@ def write_csv(path, header, rows):
     return path
 
 
-def grid(n=6, dt=1e-3):
+def grid(n=MIN_SAMPLES, dt=1e-3):
     t = np.arange(n) * dt
     return t, 1e-6 * np.arange(n) ** 2, 0.5 + 0.1 * np.arange(n)
 
@@ -33,7 +34,7 @@ def test_csv_defaults_and_si_arrays(tmp_path):
     assert log.input_kind == "force" and log.current is None and log.reference is None
     assert log.period == pytest.approx(1e-3, rel=1e-12)
     assert np.allclose(log.position, x, rtol=1e-15) and np.allclose(log.force, f, rtol=1e-15)
-    assert log.n_samples == 6 and "log.csv" in log.source
+    assert log.n_samples == MIN_SAMPLES and "log.csv" in log.source
 
 
 def test_csv_units_gain_reference_and_custom_columns(tmp_path):
@@ -99,6 +100,10 @@ ROW2 = r"row 2 \(line 3\)"
     ],
 )
 def test_csv_errors_name_column_and_row(tmp_path, rows, pattern):
+    # padded to the minimum length with regular rows after the bad ones
+    dt = 1e-3
+    last = float(rows[-1][0])
+    rows = rows + [[last + dt * k, 0, 1] for k in range(1, MIN_SAMPLES - len(rows) + 1)]
     path = write_csv(tmp_path / "bad.csv", ["t", "position", "force"], rows)
     with pytest.raises(ValueError, match=pattern):
         load_log(path)
@@ -144,7 +149,7 @@ def test_bad_options(tmp_path):
         load_log(tmp_path / "log.xlsx")
     with pytest.raises(ValueError, match="no such file"):
         load_log(tmp_path / "missing.csv")
-    with pytest.raises(ValueError, match="force_scale must be non-zero"):
+    with pytest.raises(ValueError, match=r"force_scale \(--force-scale\) 0.0 must be a drive gain"):
         load_log(path, force_scale=0.0)
 
 

@@ -3,13 +3,26 @@
 :func:`load_log` reads CSV (a header row of column names), MATLAB ``.mat`` (variables are
 the columns; ``scipy.io.loadmat``) and Parquet (``pandas.read_parquet``, which needs
 ``pyarrow``), converts the declared units to SI and checks the samples: every problem is a
-``ValueError`` naming the column and the row (1-based data row; for CSV also the line of
-the file).
+``ValueError`` naming the file, the column and the row (1-based data row; for CSV also the
+line of the file).
+
+Physical ranges, checked at load time in SI (outside them a log is a unit error or not a
+stage log, and the analysis would only overflow or underflow):
+
+- sample period (mean step) in ``[1e-7, 1]`` s: 1 Hz to 10 MHz, the rates of position
+  loops and encoder interfaces (a :class:`~nanostage.stage.Stage` takes 1 Hz to 100 MHz);
+  sample times within ``1e10`` s of zero (Unix time stamps are 1.7e9 s);
+- position and reference within ``10`` m of zero: the longest gantries and linear-motor
+  axes travel a few metres, and a position in mm or um read as metres is caught;
+- force within ``5e3`` N: the peak force of the largest linear motors of positioning
+  stages (``identify`` writes a stage whose current limit, twice the largest input, must
+  stay within the :class:`~nanostage.stage.Stage` limit of 1e4 A);
+- current within ``1e3`` A;
+- at least :data:`MIN_SAMPLES` rows, the one minimum of ``estimate`` and ``identify``.
 """
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from dataclasses import dataclass
@@ -18,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import _validate as check
+from ._log_readers import Table, read_csv, read_mat, read_parquet
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6}
 POSITION_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "nm": 1e-9}
@@ -26,6 +40,17 @@ CURRENT_UNITS = {"A": 1.0, "mA": 1e-3}
 FORMATS = ("csv", "mat", "parquet")
 _SUFFIX = {".csv": "csv", ".txt": "csv", ".mat": "mat", ".parquet": "parquet", ".pq": "parquet"}
 DEFAULT_TIME_TOLERANCE = 0.01
+#: fewest rows of a log: the zero-phase 4th-order Butterworth of IDIM-LS needs more than
+#: 3 (order + 1) = 15 samples and the Welch spectra of its cutoff rule 16
+MIN_SAMPLES = 16
+#: physical ranges in SI (see the module docstring for why)
+PERIOD_RANGE = (1e-7, 1.0)  # s
+TIME_LIMIT = 1e10  # s
+POSITION_LIMIT = 10.0  # m
+FORCE_LIMIT = 5e3  # N
+CURRENT_LIMIT = 1e3  # A
+#: the range of a drive gain given as force_scale (N per unit of the force column)
+FORCE_SCALE_RANGE = (1e-6, 1e6)
 
 
 @dataclass(frozen=True, eq=False)
@@ -163,92 +188,6 @@ class Log:
         return self.segment(0, cut), self.segment(cut, self.n_samples)
 
 
-# -- readers: each returns {column name: 1-D float array} plus scalar variables ----------
-def _read_csv(path: Path, delimiter: str | None) -> tuple[dict[str, np.ndarray], dict, int]:
-    with path.open(newline="", encoding="utf-8-sig") as fh:
-        lines = fh.read().splitlines()
-    first = 0
-    while first < len(lines) and (not lines[first].strip() or lines[first].lstrip()[0] == "#"):
-        first += 1
-    if first == len(lines):
-        raise ValueError(f"{path.name}: no header row (the file is empty)")
-    if delimiter is None:
-        try:
-            delimiter = csv.Sniffer().sniff(lines[first], delimiters=",;\t ").delimiter
-        except csv.Error:
-            delimiter = ","
-    rows = csv.reader(lines[first:], delimiter=delimiter, skipinitialspace=True)
-    header = [h.strip() for h in next(rows)]
-    if len(set(header)) != len(header):
-        dup = next(h for h in header if header.count(h) > 1)
-        raise ValueError(f"{path.name}: column {dup!r} appears twice in the header")
-    data: list[list[float]] = []
-    for i, row in enumerate(rows):
-        line = first + 2 + i
-        if not row or (len(row) == 1 and not row[0].strip()):
-            continue
-        if len(row) != len(header):
-            raise ValueError(
-                f"{path.name}: row {len(data) + 1} (line {line}) has {len(row)} fields, "
-                f"the header has {len(header)}"
-            )
-        values = []
-        for name, cell in zip(header, row, strict=True):
-            text = cell.strip()
-            try:
-                values.append(float(text) if text else math.nan)
-            except ValueError:
-                raise ValueError(
-                    f"{path.name}: column {name!r} row {len(data) + 1} (line {line}) is not a "
-                    f"number: {cell!r}"
-                ) from None
-        data.append(values)
-    arr = np.array(data, dtype=np.float64).reshape(len(data), len(header))
-    return {name: arr[:, j] for j, name in enumerate(header)}, {}, first + 2
-
-
-def _read_mat(path: Path) -> tuple[dict[str, np.ndarray], dict, int]:
-    from scipy.io import loadmat
-
-    try:
-        raw = loadmat(path, squeeze_me=False)
-    except (ValueError, NotImplementedError, TypeError) as exc:
-        raise ValueError(f"{path.name}: not a readable MATLAB file ({exc})") from None
-    columns: dict[str, np.ndarray] = {}
-    scalars: dict[str, float] = {}
-    for name, value in raw.items():
-        if name.startswith("__") or not isinstance(value, np.ndarray):
-            continue
-        if value.dtype.kind not in "biuf":
-            continue
-        if value.size == 1:
-            scalars[name] = float(value.ravel()[0])
-        elif value.ndim <= 2 and min(value.shape) == 1:
-            columns[name] = value.astype(np.float64).ravel()
-    return columns, scalars, 0
-
-
-def _read_parquet(path: Path) -> tuple[dict[str, np.ndarray], dict, int]:
-    try:
-        import pandas as pd
-
-        frame = pd.read_parquet(path)
-    except ImportError as exc:
-        raise ValueError(
-            f"{path.name}: reading Parquet needs pandas with pyarrow "
-            f"(pip install 'nanostage[parquet]'): {exc}"
-        ) from None
-    except Exception as exc:  # pyarrow raises its own error types on a damaged file
-        raise ValueError(f"{path.name}: not a readable Parquet file ({exc})") from None
-    columns = {}
-    for name in frame.columns:
-        try:
-            columns[str(name)] = frame[name].to_numpy(dtype=np.float64, na_value=np.nan)
-        except (TypeError, ValueError):
-            continue
-    return columns, {}, 0
-
-
 def _where(row: int, header_line: int) -> str:
     """``row k`` (1-based data row), with the CSV line when there is one."""
     return f"row {row}" + (f" (line {row + header_line - 1})" if header_line else "")
@@ -258,6 +197,91 @@ def _unit(kind: str, unit: str, table: dict[str, float]) -> float:
     if unit not in table:
         raise ValueError(f"{kind} unit must be one of {', '.join(table)}, got {unit!r}")
     return table[unit]
+
+
+def _format_of(path: Path, file_format: str | None) -> str:
+    fmt = file_format or _SUFFIX.get(path.suffix.lower())
+    if fmt not in FORMATS:
+        raise ValueError(
+            f"{path.name}: cannot tell the format from the suffix {path.suffix!r}; "
+            f"give file_format (--format) as one of {', '.join(FORMATS)}"
+        )
+    return fmt
+
+
+def _read(path: Path, fmt: str, delimiter: str | None) -> Table:
+    if not path.is_file():
+        raise ValueError(f"{path}: no such file")
+    try:
+        if fmt == "csv":
+            return read_csv(path, delimiter)
+        if fmt == "mat":
+            return read_mat(path)
+        return read_parquet(path)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(
+            f"{path.name}: not a text CSV file (not UTF-8: byte {exc.object[exc.start]:#04x} "
+            f"at offset {exc.start})"
+        ) from None
+
+
+def read_scalars(path: str | os.PathLike, file_format: str | None = None) -> dict[str, float]:
+    """The scalar variables of a log file (MATLAB files hold them; others have none).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The log file.
+    file_format : {"csv", "mat", "parquet"}, optional
+        Format; from the suffix if omitted.
+
+    Returns
+    -------
+    dict of str to float
+        Name to value, e.g. ``{"gtau": 35.15, ...}`` for the EMPS file.
+    """
+    path = Path(path)
+    fmt = _format_of(path, file_format)
+    return _read(path, fmt, None).scalars if fmt == "mat" else {}
+
+
+def _gain(path: Path, force_scale: float | str, scalars: dict[str, float]) -> float:
+    """``force_scale`` as a number: given, or the named scalar variable of the file."""
+    low, high = FORCE_SCALE_RANGE
+    if isinstance(force_scale, str):
+        if force_scale not in scalars:
+            known = ", ".join(scalars) if scalars else "none"
+            raise ValueError(
+                f"{path.name}: force_scale (--force-scale) {force_scale!r} is neither a number "
+                f"nor a scalar variable of the file (scalars: {known})"
+            )
+        what, gain = f"{force_scale!r} = {scalars[force_scale]!r}", scalars[force_scale]
+    else:
+        what, gain = repr(force_scale), check.finite("force_scale", force_scale)
+    if not (math.isfinite(gain) and low <= abs(gain) <= high):
+        raise ValueError(
+            f"{path.name}: force_scale (--force-scale) {what} must be a drive gain of magnitude "
+            f"in [{low:g}, {high:g}] (N per unit of the force column)"
+        )
+    return float(gain)
+
+
+def _check_range(
+    fname: str, name: str, raw: np.ndarray, scale: float, limit: float, unit: str, hint: str, where
+) -> None:
+    """Refuse the first sample whose SI value ``raw * scale`` lies outside ``[-limit, limit]``
+    (compared as ``|raw| > limit / |scale|``, so that no product can overflow)."""
+    bad = np.flatnonzero(np.abs(raw) > limit / abs(scale))
+    if bad.size:
+        k = int(bad[0])
+        value = float(raw[k])
+        si = "" if scale == 1.0 else f" (= {value * scale:.6g} {unit})"
+        raise ValueError(
+            f"{fname}: column {name!r} at {where(k + 1)}: {value:.6g}{si} is outside the "
+            f"physical range [-{limit:g}, {limit:g}] {unit}; check the column and {hint}"
+        )
 
 
 def load_log(
@@ -303,8 +327,8 @@ def load_log(
         Unit of the current column.
     force_scale : float or str
         Gain applied to the force column, e.g. a drive gain in N/V when the column is a
-        voltage command; or the name of a scalar variable of the ``.mat`` file holding it
-        (EMPS: ``"gtau"``, 35.15 N/V).
+        voltage command, of magnitude in ``[1e-6, 1e6]``; or the name of a scalar
+        variable of the ``.mat`` file holding it (EMPS: ``"gtau"``, 35.15 N/V).
     file_format : {"csv", "mat", "parquet"}, optional
         Format; from the suffix if omitted (``.csv``/``.txt``, ``.mat``, ``.parquet``).
     delimiter : str, optional
@@ -321,7 +345,9 @@ def load_log(
     Raises
     ------
     ValueError
-        Unknown column or unit, NaN or non-number (column and row named), time not
+        Unreadable or damaged file, unknown column or unit, NaN or non-number (column
+        and row named), a value outside the physical ranges of the module docstring
+        (column, row and value named), fewer than :data:`MIN_SAMPLES` rows, time not
         strictly increasing or irregular beyond ``time_tolerance`` (row named), columns
         of different lengths.
 
@@ -333,12 +359,7 @@ def load_log(
                        force_column="vir", reference_column="qg", force_scale="gtau")
     """
     path = Path(path)
-    fmt = file_format or _SUFFIX.get(path.suffix.lower())
-    if fmt not in FORMATS:
-        raise ValueError(
-            f"{path.name}: cannot tell the format from the suffix {path.suffix!r}; "
-            f"give file_format as one of {', '.join(FORMATS)}"
-        )
+    fmt = _format_of(path, file_format)
     tol = check.in_range("time_tolerance", time_tolerance, 0.0, 1.0, low_open=True, high_open=True)
     t_scale = _unit("time", time_unit, TIME_UNITS)
     x_scale = _unit("position", position_unit, POSITION_UNITS)
@@ -346,25 +367,21 @@ def load_log(
     i_scale = _unit("current", current_unit, CURRENT_UNITS)
     if force_column is not None and current_column is not None:
         raise ValueError("give force_column or current_column, not both")
-    if not path.is_file():
-        raise ValueError(f"{path}: no such file")
-    try:
-        if fmt == "csv":
-            columns, scalars, header_line = _read_csv(path, delimiter)
-        elif fmt == "mat":
-            columns, scalars, header_line = _read_mat(path)
-        else:
-            columns, scalars, header_line = _read_parquet(path)
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise ValueError(f"{path.name}: not a text CSV file (not UTF-8)") from None
-
-    available = ", ".join(columns) if columns else "none"
+    table = _read(path, fmt, delimiter)
+    columns, header_line = table.columns, table.header_line
 
     def column(name: str, option: str) -> np.ndarray:
         if name not in columns:
-            raise ValueError(f"{path.name}: no column {name!r} for {option} (columns: {available})")
+            available = ", ".join(columns) if columns else "none"
+            if name in table.skipped:
+                raise ValueError(
+                    f"{path.name}: {name!r} ({option}) is not a numeric column but "
+                    f"{table.skipped[name]} (numeric columns: {available})"
+                )
+            extra = f"; not columns: {', '.join(table.skipped)}" if table.skipped else ""
+            raise ValueError(
+                f"{path.name}: no column {name!r} for {option} (columns: {available}{extra})"
+            )
         return columns[name]
 
     if force_column is None and current_column is None:
@@ -376,23 +393,14 @@ def load_log(
             raise ValueError(
                 f"{path.name}: no 'force' or 'current' column; name the drive input with "
                 f"force_column or current_column (--force-column, --current-column; "
-                f"columns: {available})"
+                f"columns: {', '.join(columns) if columns else 'none'})"
             )
-    if isinstance(force_scale, str):
-        if force_scale not in scalars:
-            known = ", ".join(scalars) if scalars else "none"
-            raise ValueError(
-                f"{path.name}: force_scale (--force-scale) {force_scale!r} is neither a number "
-                f"nor a scalar variable of the file (scalars: {known})"
-            )
-        gain = scalars[force_scale]
-    else:
-        gain = force_scale
-    gain = check.finite("force_scale", gain)
-    if gain == 0.0:
-        raise ValueError("force_scale must be non-zero, got 0")
-    if current_column is not None and gain != 1.0:
-        raise ValueError("force_scale applies to a force column; this log has a current column")
+    if current_column is not None and (isinstance(force_scale, str) or force_scale != 1.0):
+        raise ValueError(
+            f"{path.name}: force_scale (--force-scale) applies to a force column; this log's "
+            f"drive is the current column {current_column!r}"
+        )
+    gain = 1.0 if current_column is not None else _gain(path, force_scale, table.scalars)
 
     picked = {"time": (time_column, "time_column"), "position": (position_column, "position")}
     if force_column is not None:
@@ -406,26 +414,50 @@ def load_log(
     arrays = {key: column(name, option) for key, (name, option) in picked.items()}
     n = arrays["time"].size
     for key, (name, _) in picked.items():
-        arr = arrays[key]
-        if arr.size != n:
+        if arrays[key].size != n:
             raise ValueError(
-                f"{path.name}: column {name!r} has {arr.size} samples, {time_column!r} has {n}"
+                f"{path.name}: column {name!r} has {arrays[key].size} samples, "
+                f"{time_column!r} has {n}"
             )
+    if n < MIN_SAMPLES:
+        raise ValueError(f"{path.name}: the log has {n} rows; a log needs at least {MIN_SAMPLES}")
+
+    def where(row: int) -> str:
+        return _where(row, header_line)
+
+    scales = {
+        "time": (t_scale, TIME_LIMIT, "s", "time_unit (--time-unit)"),
+        "position": (x_scale, POSITION_LIMIT, "m", "position_unit (--position-unit)"),
+        "reference": (x_scale, POSITION_LIMIT, "m", "position_unit (--position-unit)"),
+        "force": (
+            gain * f_scale,
+            FORCE_LIMIT,
+            "N",
+            "force_unit, force_scale (--force-unit, --force-scale)",
+        ),
+        "current": (i_scale, CURRENT_LIMIT, "A", "current_unit (--current-unit)"),
+    }
+    for key, (name, _) in picked.items():
+        arr = arrays[key]
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             kind = "NaN" if np.isnan(arr[bad[0]]) else "an infinite value"
-            raise ValueError(
-                f"{path.name}: {kind} in column {name!r} at {_where(bad[0] + 1, header_line)}"
-            )
-    if n < 3:
-        raise ValueError(f"{path.name}: a log needs at least 3 samples, got {n}")
+            raise ValueError(f"{path.name}: {kind} in column {name!r} at {where(bad[0] + 1)}")
+        _check_range(path.name, name, arr, *scales[key], where)
     t = arrays["time"] * t_scale
     step = np.diff(t)
     if np.any(step <= 0):
         k = int(np.flatnonzero(step <= 0)[0]) + 1
         raise ValueError(
-            f"{path.name}: time is not increasing at {_where(k + 1, header_line)}: "
-            f"{time_column} = {arrays['time'][k]!r} after {arrays['time'][k - 1]!r}"
+            f"{path.name}: time is not increasing at {where(k + 1)}: column {time_column!r} "
+            f"is {float(arrays['time'][k])!r} after {float(arrays['time'][k - 1])!r}"
+        )
+    period = float((t[-1] - t[0]) / (n - 1))
+    if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
+        raise ValueError(
+            f"{path.name}: the sample period of column {time_column!r} is {period:.6g} s "
+            f"(time_unit {time_unit}), outside the physical range [{PERIOD_RANGE[0]:g}, "
+            f"{PERIOD_RANGE[1]:g}] s; check the column and time_unit (--time-unit)"
         )
     # judged against the median step: one gap must not shift the nominal rate
     nominal = float(np.median(step))
@@ -433,16 +465,16 @@ def load_log(
     if np.any(dev > tol):
         k = int(np.argmax(dev > tol)) + 1
         raise ValueError(
-            f"{path.name}: irregular sample time at {_where(k + 1, header_line)}: step "
-            f"{step[k - 1]:.6g} s against the median {nominal:.6g} s (tolerance {tol:.3g} of "
-            f"it); resample the log to a uniform rate"
+            f"{path.name}: irregular sample time at {where(k + 1)}: step {step[k - 1]:.6g} s "
+            f"against the median {nominal:.6g} s (time_tolerance {tol:.3g} of it); resample "
+            f"the log to a uniform rate"
         )
     names = {key: name for key, (name, _) in picked.items()}
     source = f"{path.name} (" + ", ".join(f"{k}={v}" for k, v in names.items()) + ")"
     return Log(
         time=t,
         position=arrays["position"] * x_scale,
-        force=None if force_column is None else arrays["force"] * gain * f_scale,
+        force=None if force_column is None else arrays["force"] * (gain * f_scale),
         current=None if current_column is None else arrays["current"] * i_scale,
         reference=None if "reference" not in arrays else arrays["reference"] * x_scale,
         source=source,
