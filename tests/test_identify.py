@@ -350,7 +350,7 @@ def _run(*args):
     ("extra", "needle"),
     [
         (["--cutoff-hz", "600"], "--cutoff-hz must be below"),
-        (["--validate-split", "1"], "--validate-split must be in (0, 1)"),
+        (["--validate-split", "1"], "argument --validate-split: must be a number in (0, 1)"),
         (["--model", "dahl"], "--model"),
         (["--decimate", "0"], "--decimate"),
         (["--force-scale", "gtau"], "force_scale (--force-scale) 'gtau' is neither"),

@@ -7,17 +7,48 @@ Also the log options shared with ``nanostage identify`` (:func:`add_log_argument
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
+from ..io.logs import FORCE_SCALE_RANGE
+from ..stage import FORCE_CONSTANT_RANGE, MASS_RANGE
 from ._common import UsageError, existing_file, number, out_dir
 
 FORMATS = ("auto", "csv", "mat", "parquet")
 
 
+class _AnyNumber:
+    """Stands in for argparse's negative-number pattern, which knows only ``-1`` and
+    ``-1.5``: every text that ``float`` reads (``-1e5``, ``-inf``, ``-.5``) is a value,
+    so ``--mass -1e5`` reaches the option's type and is refused by its range, instead of
+    ``-1e5`` being taken for an unknown option."""
+
+    @staticmethod
+    def match(text: str) -> bool:
+        try:
+            float(text)
+        except ValueError:
+            return False
+        return True
+
+
+def numbers_are_values(parser: argparse.ArgumentParser) -> None:
+    """Make ``parser`` read every number, negative or not, as an option's value.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A subcommand's parser, none of whose option strings looks like a number.
+    """
+    parser._negative_number_matcher = _AnyNumber()  # type: ignore[attr-defined]
+
+
 def _scale(text: str) -> float | str:
-    """``--force-scale``: a non-zero finite number, or the name of a scalar of a .mat file."""
+    """``--force-scale``: a drive gain of magnitude in [1e-6, 1e6], or the name of a
+    scalar variable of a .mat file."""
     try:
         value = float(text)
     except ValueError:
@@ -26,9 +57,46 @@ def _scale(text: str) -> float | str:
         raise argparse.ArgumentTypeError(
             f"expected a number or a .mat scalar variable name, got {text!r}"
         ) from None
-    if not math.isfinite(value) or value == 0.0:
-        raise argparse.ArgumentTypeError(f"must be a finite non-zero number, got {text!r}")
+    low, high = FORCE_SCALE_RANGE
+    if not (math.isfinite(value) and low <= abs(value) <= high):
+        raise argparse.ArgumentTypeError(
+            f"must be a drive gain of magnitude in [{low:g}, {high:g}] (N per unit of the "
+            f"force column), got {text!r}"
+        )
     return value
+
+
+def open_fraction(text: str) -> float:
+    """An argparse type: a number in the open interval (0, 1)."""
+    value = number(0, 1, low_open=True)(text)
+    if value >= 1:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
+    return value
+
+
+#: the ranges of --mass and --force-constant: those a Stage accepts
+mass_kg = number(*MASS_RANGE)
+force_constant_n_per_a = number(*FORCE_CONSTANT_RANGE)
+
+
+@contextlib.contextmanager
+def about(what: str) -> Iterator[None]:
+    """Report an analysis error as bad input of ``what`` (the log file, an option).
+
+    Parameters
+    ----------
+    what : str
+        Prefix naming what the user gave, e.g. the log's file name.
+
+    Yields
+    ------
+    None
+    """
+    try:
+        yield
+    except ValueError as exc:
+        text = str(exc)
+        raise UsageError(text if text.startswith(what) else f"{what}: {text}") from None
 
 
 def add_log_arguments(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
@@ -66,15 +134,16 @@ def add_log_arguments(parser: argparse.ArgumentParser, *, positional: bool = Tru
     g.add_argument(
         "--force-scale",
         type=_scale,
-        default=1.0,
+        default=None,
         help="gain applied to the force column, e.g. a drive gain in N/V (EMPS: 35.15), or "
-        "the name of a scalar variable of a .mat file holding it (EMPS: gtau)",
+        "the name of a scalar variable of a .mat file holding it (EMPS: gtau); default 1",
     )
     g.add_argument(
         "--time-tolerance",
-        type=number(0, 1, low_open=True),
+        type=open_fraction,
         default=0.01,
-        help="allowed deviation of a sample step from the mean, as a fraction (default 0.01)",
+        help="allowed deviation of a sample step from the median, as a fraction in (0, 1) "
+        "(default 0.01)",
     )
 
 
@@ -106,7 +175,7 @@ def load_log_from_args(args: argparse.Namespace, path: Path | None = None):
         position_unit=args.position_unit,
         force_unit=args.force_unit,
         current_unit=args.current_unit,
-        force_scale=args.force_scale,
+        force_scale=1.0 if args.force_scale is None else args.force_scale,
         file_format=None if args.format == "auto" else args.format,
         time_tolerance=args.time_tolerance,
     )
@@ -118,7 +187,8 @@ def observer_config_from_args(args: argparse.Namespace):
 
     if args.observer_config is None:
         return None
-    return ObserverConfig.from_toml(args.observer_config)
+    with about(f"--observer-config {args.observer_config}"):
+        return ObserverConfig.from_toml(args.observer_config)
 
 
 def force_constant_for(log, value: float | None) -> float | None:
@@ -144,7 +214,8 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     log = load_log_from_args(args)
     k = force_constant_for(log, args.force_constant)
     config = observer_config_from_args(args)
-    est = estimate(log, args.mass, k, config)
+    with about(Path(args.log).name):
+        est = estimate(log, args.mass, k, config)
     figures = {
         "friction_time.png": plot_friction_time(est),
         "stribeck.png": plot_stribeck(est),
@@ -179,13 +250,12 @@ def add_parser(sub) -> None:
         "estimate",
         help="velocity and friction over a measured log: Kalman observer and RTS smoother",
     )
+    numbers_are_values(p)
     add_log_arguments(p)
-    p.add_argument(
-        "--mass", type=number(0, 1e6, low_open=True), required=True, help="moving mass (kg)"
-    )
+    p.add_argument("--mass", type=mass_kg, required=True, help="moving mass (kg)")
     p.add_argument(
         "--force-constant",
-        type=number(0, 1e6, low_open=True),
+        type=force_constant_n_per_a,
         default=None,
         help="motor force constant (N/A), for a current log",
     )

@@ -7,10 +7,14 @@ from pathlib import Path
 
 from ._common import UsageError, existing_file, number, out_dir
 from ._estimate import (
+    about,
     add_log_arguments,
     force_constant_for,
+    force_constant_n_per_a,
     load_log_from_args,
+    numbers_are_values,
     observer_config_from_args,
+    open_fraction,
 )
 
 STAGE_MODELS = ("coulomb-viscous", "stribeck", "lugre", "gms")
@@ -27,10 +31,34 @@ def _logs(args: argparse.Namespace):
                 f"--validate log has a {validation.input_kind} input, LOG has a {log.input_kind}"
             )
     elif args.validate_split is not None:
-        if args.validate_split >= 1:
-            raise UsageError(f"--validate-split must be in (0, 1), got {args.validate_split:g}")
+        from ..io.logs import MIN_SAMPLES
+
+        n = log.n_samples
         log, validation = log.split(args.validate_split)
+        if min(log.n_samples, validation.n_samples) < MIN_SAMPLES:
+            raise UsageError(
+                f"--validate-split {args.validate_split:g} cuts the {n} rows of "
+                f"{Path(args.log).name} into {log.n_samples} and {validation.n_samples}; each "
+                f"part needs at least {MIN_SAMPLES}"
+            )
     return log, validation, k
+
+
+def _check_decimate(args: argparse.Namespace, log) -> None:
+    """``--decimate`` needs the derivative filter's cutoff below ``fs / (2 decimate)``."""
+    from ..identify.idim import default_cutoff
+
+    if args.decimate == 1:
+        return
+    fc = args.cutoff_hz if args.cutoff_hz is not None else default_cutoff(log.position, log.period)
+    limit = 0.5 / (log.period * args.decimate)
+    if fc >= limit:
+        given = "--cutoff-hz" if args.cutoff_hz is not None else "the default rule"
+        raise UsageError(
+            f"--decimate {args.decimate}: the derivative-filter cutoff {fc:.4g} Hz ({given}) "
+            f"must be below fs / (2 x {args.decimate}) = {limit:.4g} Hz for "
+            f"{Path(args.log).name}; lower --decimate or --cutoff-hz"
+        )
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
@@ -50,19 +78,22 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     log, validation, k = _logs(args)
     if args.cutoff_hz is not None and args.cutoff_hz >= 0.5 / log.period:
         raise UsageError(
-            f"--cutoff-hz must be below the log's Nyquist frequency {0.5 / log.period:g} Hz, "
-            f"got {args.cutoff_hz:g}"
+            f"--cutoff-hz must be below the Nyquist frequency {0.5 / log.period:g} Hz of "
+            f"{Path(args.log).name}, got {args.cutoff_hz:g}"
         )
-    ident = identify(
-        log,
-        force_constant=k,
-        cutoff_hz=args.cutoff_hz,
-        velocity_threshold=args.velocity_threshold,
-        decimate=args.decimate,
-        observer_config=observer_config_from_args(args),
-        validation_log=validation,
-    )
-    stage = ident.stage(args.model)
+    config = observer_config_from_args(args)
+    with about(Path(args.log).name):
+        _check_decimate(args, log)
+        ident = identify(
+            log,
+            force_constant=k,
+            cutoff_hz=args.cutoff_hz,
+            velocity_threshold=args.velocity_threshold,
+            decimate=args.decimate,
+            observer_config=config,
+            validation_log=validation,
+        )
+        stage = ident.stage(args.model)
     est = ident.estimate
     figures = {
         "IDIM-LS: measured and modelled force": ("idim.png", plot_idim(ident.idim)),
@@ -121,6 +152,7 @@ def add_parser(sub) -> None:
         "identify",
         help="mass and friction (Coulomb-viscous, Stribeck, LuGre, GMS) from a measured log",
     )
+    numbers_are_values(p)
     add_log_arguments(p)
     p.add_argument(
         "--model",
@@ -130,7 +162,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--force-constant",
-        type=number(0, 1e6, low_open=True),
+        type=force_constant_n_per_a,
         default=None,
         help="motor force constant (N/A), for a current log",
     )
@@ -169,7 +201,7 @@ def add_parser(sub) -> None:
     )
     val.add_argument(
         "--validate-split",
-        type=number(0, 1, low_open=True),
+        type=open_fraction,
         default=None,
         metavar="FRACTION",
         help="identify on the first FRACTION of LOG, validate on the rest",
