@@ -68,8 +68,11 @@ def _scale(text: str) -> float | str:
 
 def open_fraction(text: str) -> float:
     """An argparse type: a number in the open interval (0, 1)."""
-    value = number(0, 1, low_open=True)(text)
-    if value >= 1:
+    try:
+        value = number(0, 1, low_open=True)(text)
+    except argparse.ArgumentTypeError:
+        value = math.nan
+    if not 0 < value < 1:
         raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
     return value
 
@@ -216,20 +219,21 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     config = observer_config_from_args(args)
     with about(Path(args.log).name):
         est = estimate(log, args.mass, k, config)
-    figures = {
-        "friction_time.png": plot_friction_time(est),
-        "stribeck.png": plot_stribeck(est),
-        "presliding.png": plot_presliding(est),
-    }
     summary = {"nanostage_version": __version__, **est.summary()}
-    with staged_directory(args.out) as out:
-        est.write_csv(out / "estimate.csv")
-        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        est.config.to_toml(out / "observer.toml")
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-    for fig in figures.values():
-        plt.close(fig)
+    figures = {}
+    try:
+        figures["friction_time.png"] = plot_friction_time(est)
+        figures["stribeck.png"] = plot_stribeck(est)
+        figures["presliding.png"] = plot_presliding(est)
+        with staged_directory(args.out) as out:
+            est.write_csv(out / "estimate.csv")
+            atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            est.config.to_toml(out / "observer.toml")
+            for name, fig in figures.items():
+                fig.savefig(out / name, dpi=110)
+    finally:
+        for fig in figures.values():
+            plt.close(fig)
     print(
         f"{log.source}: {log.n_samples} samples at {1 / log.period:g} Hz; friction RMS "
         f"{summary['friction_smoothed_rms_n']:.4g} N (smoothed), {summary['reversals']} reversals"

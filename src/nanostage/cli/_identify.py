@@ -95,33 +95,34 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         )
         stage = ident.stage(args.model)
     est = ident.estimate
-    figures = {
-        "IDIM-LS: measured and modelled force": ("idim.png", plot_idim(ident.idim)),
-        "Friction vs velocity with the fitted models": (
+    figures: dict[str, tuple[str, object]] = {}
+    try:
+        figures["IDIM-LS: measured and modelled force"] = ("idim.png", plot_idim(ident.idim))
+        figures["Friction vs velocity with the fitted models"] = (
             "stribeck.png",
             plot_stribeck(est, ident.fits),
-        ),
-        "Friction around reversals": ("presliding.png", plot_presliding(est)),
-        "Friction over time": ("friction_time.png", plot_friction_time(est)),
-    }
-    for name in ("lugre", "gms"):
-        if name in ident.fits:
-            figures[f"{name} fit over time"] = (
-                f"fit_{name}.png",
-                plot_dynamic_fit(ident.fits[name]),
-            )
-    if ident.validations:
-        figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
-    report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, args.model)
-    with staged_directory(args.out) as out:
-        atomic_write_text(out / "identification.json", ident.to_json())
-        stage.to_toml(out / "stage.toml")
-        est.config.to_toml(out / "observer.toml")
-        atomic_write_text(out / "report.md", report)
-        for fname, fig in figures.values():
-            fig.savefig(out / fname, dpi=110)
-    for _, fig in figures.values():
-        plt.close(fig)
+        )
+        figures["Friction around reversals"] = ("presliding.png", plot_presliding(est))
+        figures["Friction over time"] = ("friction_time.png", plot_friction_time(est))
+        for name in ("lugre", "gms"):
+            if name in ident.fits:
+                figures[f"{name} fit over time"] = (
+                    f"fit_{name}.png",
+                    plot_dynamic_fit(ident.fits[name]),
+                )
+        if ident.validations:
+            figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
+        report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, args.model)
+        with staged_directory(args.out) as out:
+            atomic_write_text(out / "identification.json", ident.to_json())
+            stage.to_toml(out / "stage.toml")
+            est.config.to_toml(out / "observer.toml")
+            atomic_write_text(out / "report.md", report)
+            for fname, fig in figures.values():
+                fig.savefig(out / fname, dpi=110)
+    finally:
+        for _, fig in figures.values():
+            plt.close(fig)
     v = ident.idim.values
     print(
         f"IDIM-LS: M = {v['mass_kg']:.5g} kg, Fv = {v['viscous_n_s_per_m']:.5g} N s/m, "

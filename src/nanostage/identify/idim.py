@@ -358,8 +358,8 @@ def idim_ls(
     n = int(used.sum())
     if n <= 4:
         raise ValueError(
-            f"only {n} samples move faster than velocity_threshold = {thr:g} m/s; IDIM-LS "
-            "needs more than 4"
+            f"only {n} samples move faster than velocity_threshold (--velocity-threshold) "
+            f"{thr:g} m/s (the largest speed is {vmax:.4g} m/s); IDIM-LS needs more than 4"
         )
     Xu, yu = X[used], y[used]
     theta, *_ = np.linalg.lstsq(Xu, yu, rcond=None)

@@ -81,17 +81,25 @@ class ObserverTuning:
         }
 
 
+def position_scale(position: np.ndarray) -> float:
+    """The position's magnitude ``max(|x|)``, at least 1 nm (m): the scale of R's floor."""
+    return max(float(np.max(np.abs(position))), 1e-9)
+
+
 def _prior(log: Log, force_constant: float, R: float) -> tuple[np.ndarray, np.ndarray]:
     """Broad initial state one period before the first sample (the filter predicts to
     sample 0 before its first update): ``x0 = [z0 - T v0, v0, 0, 0]`` with ``v0 = (z1 -
     z0)/T``, ``P0 = diag(R + (T sv)^2, sv^2, sF^2, 0)`` with ``sv`` the largest speed and
     ``sF`` the largest drive force of the log."""
     z = log.position
-    sv = float(np.max(np.abs(np.diff(z)))) / log.period
-    sF = float(np.max(np.abs(log.drive))) * force_constant
-    sv = sv if sv > 0 else 1.0
-    sF = sF if sF > 0 else 1.0
     T = log.period
+    sv = float(np.max(np.abs(np.diff(z)))) / T
+    sF = float(np.max(np.abs(log.drive))) * force_constant
+    # a log without motion: one position scale per period (the scale of R's floor in
+    # tune_observer), so that R / P0[0, 0] stays far above eps^2; 1 m/s there made the
+    # covariance update lose its positivity on a still, nanometre-scale log
+    sv = sv if sv > 0 else position_scale(z) / T
+    sF = sF if sF > 0 else 1.0
     v0 = (z[1] - z[0]) / T
     return np.array([z[0] - T * v0, v0, 0.0, 0.0]), np.diag([R + (T * sv) ** 2, sv**2, sF**2, 0.0])
 
@@ -174,7 +182,7 @@ def tune_observer(log: Log, mass: float, force_constant: float = 1.0) -> Observe
     force_constant = check.positive("force_constant", force_constant, "N/A")
     q = position_resolution(log.position)
     s = position_noise_std(log.position)
-    floor = (1e3 * np.finfo(float).eps * max(float(np.max(np.abs(log.position))), 1e-9)) ** 2
+    floor = (1e3 * np.finfo(float).eps * position_scale(log.position)) ** 2
     R = max(q * q / 12.0, s * s, floor)
     force = log.drive * force_constant
     scale = float(np.var(force)) or float(np.max(np.abs(force))) ** 2 or 1.0

@@ -12,7 +12,7 @@ import numpy as np
 from .. import _validate as check
 from ..compensators.config import ObserverConfig
 from ..io import Log
-from ..stage import Stage
+from ..stage import MASS_RANGE, Stage
 from .crossval import Validation, inverse_dynamics
 from .dynamic_fits import fit_gms, fit_lugre
 from .estimate import FrictionEstimate, estimate
@@ -255,6 +255,13 @@ def identify(
         raise ValueError(
             f"IDIM-LS found a mass of {idim.mass:.4g} kg (<= 0): the log does not excite the "
             "inertia; it needs accelerations"
+        )
+    if not MASS_RANGE[0] <= idim.mass <= MASS_RANGE[1]:
+        raise ValueError(
+            f"IDIM-LS found a mass of {idim.mass:.4g} kg, outside the range of a stage "
+            f"[{MASS_RANGE[0]:g}, {MASS_RANGE[1]:g}] kg: check the units of the position, "
+            "time and force columns (a position in nm read as m makes the mass 1e9 times "
+            "too small)"
         )
     k = 1.0 if log.input_kind == "force" else check.positive("force_constant", force_constant)
     est = estimate(log, idim.mass, None if log.input_kind == "force" else k, observer_config)

@@ -453,7 +453,8 @@ def load_log(
             f"is {float(arrays['time'][k])!r} after {float(arrays['time'][k - 1])!r}"
         )
     period = float((t[-1] - t[0]) / (n - 1))
-    if not PERIOD_RANGE[0] <= period <= PERIOD_RANGE[1]:
+    # the mean step of time stamps carries their rounding: 1e-9 of slack at the bounds
+    if not PERIOD_RANGE[0] * (1 - 1e-9) <= period <= PERIOD_RANGE[1] * (1 + 1e-9):
         raise ValueError(
             f"{path.name}: the sample period of column {time_column!r} is {period:.6g} s "
             f"(time_unit {time_unit}), outside the physical range [{PERIOD_RANGE[0]:g}, "
