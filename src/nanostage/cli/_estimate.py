@@ -77,6 +77,65 @@ def open_fraction(text: str) -> float:
     return value
 
 
+#: volts: an analogue drive command spans at most +-10 V
+COMMAND_RANGE = 10.0
+
+
+def command_signal_warning(args: argparse.Namespace, log) -> str | None:
+    """A sentence if the force column may be a command voltage taken as newtons.
+
+    The fit cannot tell volts from newtons (every identified value scales with the
+    column), so the options and the column's range decide: a force column read without
+    ``--force-scale`` and ``--force-unit`` that stays within the +-10 V of an analogue
+    drive command. ``--force-scale 1`` says the column is in newtons and silences it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    log : Log
+        The log they loaded.
+
+    Returns
+    -------
+    str or None
+        The warning, or None.
+    """
+    from ..io.logs import read_scalars
+
+    if log.input_kind != "force" or args.force_scale is not None or args.force_unit != "N":
+        return None
+    peak = float(max(abs(log.force.min()), abs(log.force.max())))
+    if peak > COMMAND_RANGE:
+        return None
+    scalars: dict[str, float] = {}
+    with contextlib.suppress(ValueError):  # it was read a moment ago; a hint, not a need
+        scalars = read_scalars(args.log, None if args.format == "auto" else args.format)
+    known = ", ".join(f"{k} = {v:.4g}" for k, v in list(scalars.items())[:6])
+    return (
+        f"{Path(args.log).name}: the force column {args.force_column or 'force'!r} stays "
+        f"within +-{peak:.3g}, as a drive command in volts would, and no --force-scale was "
+        "given, so it is taken as N; give the drive gain (N per unit) with --force-scale"
+        + (f" (scalars of the file: {known})" if known else "")
+        + ", or --force-scale 1 if the column is a force in N"
+    )
+
+
+def print_warnings(sentences) -> None:
+    """Print the plausibility warnings that are not None as ONE line on standard error.
+
+    Parameters
+    ----------
+    sentences : iterable of str or None
+        The checks' findings.
+    """
+    import sys
+
+    found = [s for s in sentences if s]
+    if found:
+        print("nanostage: warning: " + "; ".join(found), file=sys.stderr)
+
+
 #: the ranges of --mass and --force-constant: those a Stage accepts
 mass_kg = number(*MASS_RANGE)
 force_constant_n_per_a = number(*FORCE_CONSTANT_RANGE)
@@ -212,6 +271,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from .._version import __version__
     from ..identify.estimate import estimate
     from ..identify.figures import plot_friction_time, plot_presliding, plot_stribeck
+    from ..identify.plausibility import inertia_against_drive
     from ..io import atomic_write_text, staged_directory
 
     log = load_log_from_args(args)
@@ -219,6 +279,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     config = observer_config_from_args(args)
     with about(Path(args.log).name):
         est = estimate(log, args.mass, k, config)
+    findings = [command_signal_warning(args, log), inertia_against_drive(est)]
     summary = {"nanostage_version": __version__, **est.summary()}
     figures = {}
     try:
@@ -234,6 +295,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     finally:
         for fig in figures.values():
             plt.close(fig)
+    print_warnings(findings)
     print(
         f"{log.source}: {log.n_samples} samples at {1 / log.period:g} Hz; friction RMS "
         f"{summary['friction_smoothed_rms_n']:.4g} N (smoothed), {summary['reversals']} reversals"

@@ -9,12 +9,14 @@ from ._common import UsageError, existing_file, number, out_dir
 from ._estimate import (
     about,
     add_log_arguments,
+    command_signal_warning,
     force_constant_for,
     force_constant_n_per_a,
     load_log_from_args,
     numbers_are_values,
     observer_config_from_args,
     open_fraction,
+    print_warnings,
 )
 
 STAGE_MODELS = ("coulomb-viscous", "stribeck", "lugre", "gms")
@@ -73,6 +75,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         plot_validation,
     )
     from ..identify.pipeline import identify, report_markdown
+    from ..identify.plausibility import friction_against_weight
     from ..io import atomic_write_text, staged_directory
 
     log, validation, k = _logs(args)
@@ -123,6 +126,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     finally:
         for _, fig in figures.values():
             plt.close(fig)
+    print_warnings([command_signal_warning(args, log), friction_against_weight(ident.idim)])
     v = ident.idim.values
     print(
         f"IDIM-LS: M = {v['mass_kg']:.5g} kg, Fv = {v['viscous_n_s_per_m']:.5g} N s/m, "
