@@ -9,9 +9,10 @@ line on standard error and nothing written (no output folder, no ``.NAME.staging
 beside it); on exit 0 the output folder exists and standard error holds at most the one
 plausibility warning line.
 
-Small logs (at most 80 rows) and a mix in which most inputs are bad keep a run under a
-minute on two shared cores: a successful ``identify`` costs about 1.5 s (its six figures),
-a refused one a few milliseconds.
+300 examples (150 per command). Small logs (at most 80 rows) and a mix in which most inputs
+are bad keep a run near a minute on two shared cores: a successful ``identify`` costs about
+2 s (its six figures), a refused one a few milliseconds. ``derandomize=True``: the same
+examples on every run, so the time and the outcome are reproducible.
 """
 
 from __future__ import annotations
@@ -304,7 +305,7 @@ def _fuzz(data, command: str, options: dict, required: list[str], kinds: list[st
 
 
 FUZZ = settings(
-    max_examples=160,
+    max_examples=150,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
@@ -314,16 +315,18 @@ FUZZ = settings(
 @FUZZ
 @given(data=st.data(), mass=st.sampled_from(["2"] * 6 + ["1e-6", "1e6", "0", "-1e5", "-inf"]))
 def test_fuzz_estimate(data, mass):
-    # successes cost about 1 s each (three figures): about one run in six
-    kinds = ["good"] * 2 + ["sane"] * 2 + ["physics"] * 6 + RAW
+    # a success costs about 1 s (three figures), a refusal milliseconds: one run in ten
+    # succeeds (the numerics inside the ranges are swept without figures in
+    # test_log_numerics.py)
+    kinds = ["good"] * 2 + ["sane"] + ["physics"] * 7 + RAW
     _fuzz(data, "estimate", ESTIMATE_OPTIONS, ["--mass", mass], kinds)
 
 
 @FUZZ
 @given(data=st.data())
 def test_fuzz_identify(data):
-    # successes cost about 1.5 s each (six figures, four fits): about one run in ten
-    kinds = ["good"] * 3 + ["sane"] * 2 + ["physics"] * 6 + RAW
+    # a success costs about 2 s (six figures, four fits): one run in fifteen succeeds
+    kinds = ["good"] * 3 + ["sane"] + ["physics"] * 8 + RAW
     _fuzz(data, "identify", IDENTIFY_OPTIONS, [], kinds)
 
 
