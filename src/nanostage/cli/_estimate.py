@@ -7,17 +7,48 @@ Also the log options shared with ``nanostage identify`` (:func:`add_log_argument
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
+from collections.abc import Iterator
 from pathlib import Path
 
+from ..io.logs import FORCE_SCALE_RANGE
+from ..stage import FORCE_CONSTANT_RANGE, MASS_RANGE
 from ._common import UsageError, existing_file, number, out_dir
 
 FORMATS = ("auto", "csv", "mat", "parquet")
 
 
+class _AnyNumber:
+    """Stands in for argparse's negative-number pattern, which knows only ``-1`` and
+    ``-1.5``: every text that ``float`` reads (``-1e5``, ``-inf``, ``-.5``) is a value,
+    so ``--mass -1e5`` reaches the option's type and is refused by its range, instead of
+    ``-1e5`` being taken for an unknown option."""
+
+    @staticmethod
+    def match(text: str) -> bool:
+        try:
+            float(text)
+        except ValueError:
+            return False
+        return True
+
+
+def numbers_are_values(parser: argparse.ArgumentParser) -> None:
+    """Make ``parser`` read every number, negative or not, as an option's value.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A subcommand's parser, none of whose option strings looks like a number.
+    """
+    parser._negative_number_matcher = _AnyNumber()  # type: ignore[attr-defined]
+
+
 def _scale(text: str) -> float | str:
-    """``--force-scale``: a non-zero finite number, or the name of a scalar of a .mat file."""
+    """``--force-scale``: a drive gain of magnitude in [1e-6, 1e6], or the name of a
+    scalar variable of a .mat file."""
     try:
         value = float(text)
     except ValueError:
@@ -26,9 +57,108 @@ def _scale(text: str) -> float | str:
         raise argparse.ArgumentTypeError(
             f"expected a number or a .mat scalar variable name, got {text!r}"
         ) from None
-    if not math.isfinite(value) or value == 0.0:
-        raise argparse.ArgumentTypeError(f"must be a finite non-zero number, got {text!r}")
+    low, high = FORCE_SCALE_RANGE
+    if not (math.isfinite(value) and low <= abs(value) <= high):
+        raise argparse.ArgumentTypeError(
+            f"must be a drive gain of magnitude in [{low:g}, {high:g}] (N per unit of the "
+            f"force column), got {text!r}"
+        )
     return value
+
+
+def open_fraction(text: str) -> float:
+    """An argparse type: a number in the open interval (0, 1)."""
+    try:
+        value = number(0, 1, low_open=True)(text)
+    except argparse.ArgumentTypeError:
+        value = math.nan
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
+    return value
+
+
+#: volts: an analogue drive command spans at most +-10 V
+COMMAND_RANGE = 10.0
+
+
+def command_signal_warning(args: argparse.Namespace, log) -> str | None:
+    """A sentence if the force column may be a command voltage taken as newtons.
+
+    The fit cannot tell volts from newtons (every identified value scales with the
+    column), so the options and the column's range decide: a force column read without
+    ``--force-scale`` and ``--force-unit`` that stays within the +-10 V of an analogue
+    drive command. ``--force-scale 1`` says the column is in newtons and silences it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed options.
+    log : Log
+        The log they loaded.
+
+    Returns
+    -------
+    str or None
+        The warning, or None.
+    """
+    from ..io.logs import read_scalars
+
+    if log.input_kind != "force" or args.force_scale is not None or args.force_unit != "N":
+        return None
+    peak = float(max(abs(log.force.min()), abs(log.force.max())))
+    if peak > COMMAND_RANGE:
+        return None
+    scalars: dict[str, float] = {}
+    with contextlib.suppress(ValueError):  # it was read a moment ago; a hint, not a need
+        scalars = read_scalars(args.log, None if args.format == "auto" else args.format)
+    known = ", ".join(f"{k} = {v:.4g}" for k, v in list(scalars.items())[:6])
+    return (
+        f"{Path(args.log).name}: the force column {args.force_column or 'force'!r} stays "
+        f"within +-{peak:.3g}, as a drive command in volts would, and no --force-scale was "
+        "given, so it is taken as N; give the drive gain (N per unit) with --force-scale"
+        + (f" (scalars of the file: {known})" if known else "")
+        + ", or --force-scale 1 if the column is a force in N"
+    )
+
+
+def print_warnings(sentences) -> None:
+    """Print the plausibility warnings that are not None as ONE line on standard error.
+
+    Parameters
+    ----------
+    sentences : iterable of str or None
+        The checks' findings.
+    """
+    import sys
+
+    found = [s for s in sentences if s]
+    if found:
+        print("nanostage: warning: " + "; ".join(found), file=sys.stderr)
+
+
+#: the ranges of --mass and --force-constant: those a Stage accepts
+mass_kg = number(*MASS_RANGE)
+force_constant_n_per_a = number(*FORCE_CONSTANT_RANGE)
+
+
+@contextlib.contextmanager
+def about(what: str) -> Iterator[None]:
+    """Report an analysis error as bad input of ``what`` (the log file, an option).
+
+    Parameters
+    ----------
+    what : str
+        Prefix naming what the user gave, e.g. the log's file name.
+
+    Yields
+    ------
+    None
+    """
+    try:
+        yield
+    except ValueError as exc:
+        text = str(exc)
+        raise UsageError(text if text.startswith(what) else f"{what}: {text}") from None
 
 
 def add_log_arguments(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
@@ -66,15 +196,16 @@ def add_log_arguments(parser: argparse.ArgumentParser, *, positional: bool = Tru
     g.add_argument(
         "--force-scale",
         type=_scale,
-        default=1.0,
+        default=None,
         help="gain applied to the force column, e.g. a drive gain in N/V (EMPS: 35.15), or "
-        "the name of a scalar variable of a .mat file holding it (EMPS: gtau)",
+        "the name of a scalar variable of a .mat file holding it (EMPS: gtau); default 1",
     )
     g.add_argument(
         "--time-tolerance",
-        type=number(0, 1, low_open=True),
+        type=open_fraction,
         default=0.01,
-        help="allowed deviation of a sample step from the mean, as a fraction (default 0.01)",
+        help="allowed deviation of a sample step from the median, as a fraction in (0, 1) "
+        "(default 0.01)",
     )
 
 
@@ -106,7 +237,7 @@ def load_log_from_args(args: argparse.Namespace, path: Path | None = None):
         position_unit=args.position_unit,
         force_unit=args.force_unit,
         current_unit=args.current_unit,
-        force_scale=args.force_scale,
+        force_scale=1.0 if args.force_scale is None else args.force_scale,
         file_format=None if args.format == "auto" else args.format,
         time_tolerance=args.time_tolerance,
     )
@@ -118,7 +249,8 @@ def observer_config_from_args(args: argparse.Namespace):
 
     if args.observer_config is None:
         return None
-    return ObserverConfig.from_toml(args.observer_config)
+    with about(f"--observer-config {args.observer_config}"):
+        return ObserverConfig.from_toml(args.observer_config)
 
 
 def force_constant_for(log, value: float | None) -> float | None:
@@ -139,26 +271,31 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
     from .._version import __version__
     from ..identify.estimate import estimate
     from ..identify.figures import plot_friction_time, plot_presliding, plot_stribeck
+    from ..identify.plausibility import inertia_against_drive
     from ..io import atomic_write_text, staged_directory
 
     log = load_log_from_args(args)
     k = force_constant_for(log, args.force_constant)
     config = observer_config_from_args(args)
-    est = estimate(log, args.mass, k, config)
-    figures = {
-        "friction_time.png": plot_friction_time(est),
-        "stribeck.png": plot_stribeck(est),
-        "presliding.png": plot_presliding(est),
-    }
+    with about(Path(args.log).name):
+        est = estimate(log, args.mass, k, config)
+    findings = [command_signal_warning(args, log), inertia_against_drive(est)]
     summary = {"nanostage_version": __version__, **est.summary()}
-    with staged_directory(args.out) as out:
-        est.write_csv(out / "estimate.csv")
-        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        est.config.to_toml(out / "observer.toml")
-        for name, fig in figures.items():
-            fig.savefig(out / name, dpi=110)
-    for fig in figures.values():
-        plt.close(fig)
+    figures = {}
+    try:
+        figures["friction_time.png"] = plot_friction_time(est)
+        figures["stribeck.png"] = plot_stribeck(est)
+        figures["presliding.png"] = plot_presliding(est)
+        with staged_directory(args.out) as out:
+            est.write_csv(out / "estimate.csv")
+            atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+            est.config.to_toml(out / "observer.toml")
+            for name, fig in figures.items():
+                fig.savefig(out / name, dpi=110)
+    finally:
+        for fig in figures.values():
+            plt.close(fig)
+    print_warnings(findings)
     print(
         f"{log.source}: {log.n_samples} samples at {1 / log.period:g} Hz; friction RMS "
         f"{summary['friction_smoothed_rms_n']:.4g} N (smoothed), {summary['reversals']} reversals"
@@ -179,13 +316,12 @@ def add_parser(sub) -> None:
         "estimate",
         help="velocity and friction over a measured log: Kalman observer and RTS smoother",
     )
+    numbers_are_values(p)
     add_log_arguments(p)
-    p.add_argument(
-        "--mass", type=number(0, 1e6, low_open=True), required=True, help="moving mass (kg)"
-    )
+    p.add_argument("--mass", type=mass_kg, required=True, help="moving mass (kg)")
     p.add_argument(
         "--force-constant",
-        type=number(0, 1e6, low_open=True),
+        type=force_constant_n_per_a,
         default=None,
         help="motor force constant (N/A), for a current log",
     )

@@ -7,10 +7,16 @@ from pathlib import Path
 
 from ._common import UsageError, existing_file, number, out_dir
 from ._estimate import (
+    about,
     add_log_arguments,
+    command_signal_warning,
     force_constant_for,
+    force_constant_n_per_a,
     load_log_from_args,
+    numbers_are_values,
     observer_config_from_args,
+    open_fraction,
+    print_warnings,
 )
 
 STAGE_MODELS = ("coulomb-viscous", "stribeck", "lugre", "gms")
@@ -27,10 +33,34 @@ def _logs(args: argparse.Namespace):
                 f"--validate log has a {validation.input_kind} input, LOG has a {log.input_kind}"
             )
     elif args.validate_split is not None:
-        if args.validate_split >= 1:
-            raise UsageError(f"--validate-split must be in (0, 1), got {args.validate_split:g}")
+        from ..io.logs import MIN_SAMPLES
+
+        n = log.n_samples
         log, validation = log.split(args.validate_split)
+        if min(log.n_samples, validation.n_samples) < MIN_SAMPLES:
+            raise UsageError(
+                f"--validate-split {args.validate_split:g} cuts the {n} rows of "
+                f"{Path(args.log).name} into {log.n_samples} and {validation.n_samples}; each "
+                f"part needs at least {MIN_SAMPLES}"
+            )
     return log, validation, k
+
+
+def _check_decimate(args: argparse.Namespace, log) -> None:
+    """``--decimate`` needs the derivative filter's cutoff below ``fs / (2 decimate)``."""
+    from ..identify.idim import default_cutoff
+
+    if args.decimate == 1:
+        return
+    fc = args.cutoff_hz if args.cutoff_hz is not None else default_cutoff(log.position, log.period)
+    limit = 0.5 / (log.period * args.decimate)
+    if fc >= limit:
+        given = "--cutoff-hz" if args.cutoff_hz is not None else "the default rule"
+        raise UsageError(
+            f"--decimate {args.decimate}: the derivative-filter cutoff {fc:.4g} Hz ({given}) "
+            f"must be below fs / (2 x {args.decimate}) = {limit:.4g} Hz for "
+            f"{Path(args.log).name}; lower --decimate or --cutoff-hz"
+        )
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
@@ -45,52 +75,58 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         plot_validation,
     )
     from ..identify.pipeline import identify, report_markdown
+    from ..identify.plausibility import friction_against_weight
     from ..io import atomic_write_text, staged_directory
 
     log, validation, k = _logs(args)
     if args.cutoff_hz is not None and args.cutoff_hz >= 0.5 / log.period:
         raise UsageError(
-            f"--cutoff-hz must be below the log's Nyquist frequency {0.5 / log.period:g} Hz, "
-            f"got {args.cutoff_hz:g}"
+            f"--cutoff-hz must be below the Nyquist frequency {0.5 / log.period:g} Hz of "
+            f"{Path(args.log).name}, got {args.cutoff_hz:g}"
         )
-    ident = identify(
-        log,
-        force_constant=k,
-        cutoff_hz=args.cutoff_hz,
-        velocity_threshold=args.velocity_threshold,
-        decimate=args.decimate,
-        observer_config=observer_config_from_args(args),
-        validation_log=validation,
-    )
-    stage = ident.stage(args.model)
+    config = observer_config_from_args(args)
+    with about(Path(args.log).name):
+        _check_decimate(args, log)
+        ident = identify(
+            log,
+            force_constant=k,
+            cutoff_hz=args.cutoff_hz,
+            velocity_threshold=args.velocity_threshold,
+            decimate=args.decimate,
+            observer_config=config,
+            validation_log=validation,
+        )
+        stage = ident.stage(args.model)
     est = ident.estimate
-    figures = {
-        "IDIM-LS: measured and modelled force": ("idim.png", plot_idim(ident.idim)),
-        "Friction vs velocity with the fitted models": (
+    figures: dict[str, tuple[str, object]] = {}
+    try:
+        figures["IDIM-LS: measured and modelled force"] = ("idim.png", plot_idim(ident.idim))
+        figures["Friction vs velocity with the fitted models"] = (
             "stribeck.png",
             plot_stribeck(est, ident.fits),
-        ),
-        "Friction around reversals": ("presliding.png", plot_presliding(est)),
-        "Friction over time": ("friction_time.png", plot_friction_time(est)),
-    }
-    for name in ("lugre", "gms"):
-        if name in ident.fits:
-            figures[f"{name} fit over time"] = (
-                f"fit_{name}.png",
-                plot_dynamic_fit(ident.fits[name]),
-            )
-    if ident.validations:
-        figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
-    report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, args.model)
-    with staged_directory(args.out) as out:
-        atomic_write_text(out / "identification.json", ident.to_json())
-        stage.to_toml(out / "stage.toml")
-        est.config.to_toml(out / "observer.toml")
-        atomic_write_text(out / "report.md", report)
-        for fname, fig in figures.values():
-            fig.savefig(out / fname, dpi=110)
-    for _, fig in figures.values():
-        plt.close(fig)
+        )
+        figures["Friction around reversals"] = ("presliding.png", plot_presliding(est))
+        figures["Friction over time"] = ("friction_time.png", plot_friction_time(est))
+        for name in ("lugre", "gms"):
+            if name in ident.fits:
+                figures[f"{name} fit over time"] = (
+                    f"fit_{name}.png",
+                    plot_dynamic_fit(ident.fits[name]),
+                )
+        if ident.validations:
+            figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
+        report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, args.model)
+        with staged_directory(args.out) as out:
+            atomic_write_text(out / "identification.json", ident.to_json())
+            stage.to_toml(out / "stage.toml")
+            est.config.to_toml(out / "observer.toml")
+            atomic_write_text(out / "report.md", report)
+            for fname, fig in figures.values():
+                fig.savefig(out / fname, dpi=110)
+    finally:
+        for _, fig in figures.values():
+            plt.close(fig)
+    print_warnings([command_signal_warning(args, log), friction_against_weight(ident.idim)])
     v = ident.idim.values
     print(
         f"IDIM-LS: M = {v['mass_kg']:.5g} kg, Fv = {v['viscous_n_s_per_m']:.5g} N s/m, "
@@ -121,6 +157,7 @@ def add_parser(sub) -> None:
         "identify",
         help="mass and friction (Coulomb-viscous, Stribeck, LuGre, GMS) from a measured log",
     )
+    numbers_are_values(p)
     add_log_arguments(p)
     p.add_argument(
         "--model",
@@ -130,7 +167,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--force-constant",
-        type=number(0, 1e6, low_open=True),
+        type=force_constant_n_per_a,
         default=None,
         help="motor force constant (N/A), for a current log",
     )
@@ -169,7 +206,7 @@ def add_parser(sub) -> None:
     )
     val.add_argument(
         "--validate-split",
-        type=number(0, 1, low_open=True),
+        type=open_fraction,
         default=None,
         metavar="FRACTION",
         help="identify on the first FRACTION of LOG, validate on the rest",
