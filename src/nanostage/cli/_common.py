@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -15,10 +14,18 @@ class UsageError(Exception):
     """Bad command-line input; reported in one line with exit status 2."""
 
 
-#: what argparse must read as a (negative) value, not an option: -1e5, -.5, -inf, -nan
-_NEGATIVE_NUMBER = re.compile(
-    r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE
-)
+class _AnyNumber:
+    """argparse's test for "this word is a negative number, not an option": its own knows
+    only ``-1`` and ``-1.5``; here every text that ``float`` reads (``-1e5``, ``-inf``,
+    ``-.5``) is a value, so it reaches the option's type and is refused by its range."""
+
+    @staticmethod
+    def match(text: str) -> bool:
+        try:
+            float(text)
+        except ValueError:
+            return False
+        return True
 
 
 class Parser(argparse.ArgumentParser):
@@ -30,8 +37,8 @@ class Parser(argparse.ArgumentParser):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        # none of nanostage's options looks like a negative number, so this is safe
-        self._negative_number_matcher = _NEGATIVE_NUMBER
+        # no option of nanostage looks like a number, so this is safe
+        self._negative_number_matcher = _AnyNumber()
 
     def error(self, message: str):
         """Raise :class:`UsageError` with ``message`` instead of printing and exiting.

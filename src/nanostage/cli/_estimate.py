@@ -20,32 +20,6 @@ from ._common import UsageError, existing_file, number, out_dir
 FORMATS = ("auto", "csv", "mat", "parquet")
 
 
-class _AnyNumber:
-    """Stands in for argparse's negative-number pattern, which knows only ``-1`` and
-    ``-1.5``: every text that ``float`` reads (``-1e5``, ``-inf``, ``-.5``) is a value,
-    so ``--mass -1e5`` reaches the option's type and is refused by its range, instead of
-    ``-1e5`` being taken for an unknown option."""
-
-    @staticmethod
-    def match(text: str) -> bool:
-        try:
-            float(text)
-        except ValueError:
-            return False
-        return True
-
-
-def numbers_are_values(parser: argparse.ArgumentParser) -> None:
-    """Make ``parser`` read every number, negative or not, as an option's value.
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-        A subcommand's parser, none of whose option strings looks like a number.
-    """
-    parser._negative_number_matcher = _AnyNumber()  # type: ignore[attr-defined]
-
-
 def _scale(text: str) -> float | str:
     """``--force-scale``: a drive gain of magnitude in [1e-6, 1e6], or the name of a
     scalar variable of a .mat file."""
@@ -316,7 +290,6 @@ def add_parser(sub) -> None:
         "estimate",
         help="velocity and friction over a measured log: Kalman observer and RTS smoother",
     )
-    numbers_are_values(p)
     add_log_arguments(p)
     p.add_argument("--mass", type=mass_kg, required=True, help="moving mass (kg)")
     p.add_argument(

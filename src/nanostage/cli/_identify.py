@@ -13,7 +13,6 @@ from ._estimate import (
     force_constant_for,
     force_constant_n_per_a,
     load_log_from_args,
-    numbers_are_values,
     observer_config_from_args,
     open_fraction,
     print_warnings,
@@ -157,7 +156,6 @@ def add_parser(sub) -> None:
         "identify",
         help="mass and friction (Coulomb-viscous, Stribeck, LuGre, GMS) from a measured log",
     )
-    numbers_are_values(p)
     add_log_arguments(p)
     p.add_argument(
         "--model",
