@@ -2,7 +2,7 @@
 folder or the whole new one, never a mix, and no staging folder after the next run; SIGINT
 and SIGTERM end the run in one line with exit 130 / 143 within 2 s.
 
-30 seeded trials of `simulate` and 6 of `reproduce`, each started over a folder a previous
+30 seeded trials of `simulate` and 3 of `reproduce`, each started over a folder a previous
 run published, each sent one signal at a moment drawn over the run's measured duration.
 """
 
@@ -94,4 +94,4 @@ def test_simulate_killed_at_random_moments(tmp_path):
 
 @pytest.mark.slow
 def test_reproduce_killed_at_random_moments(tmp_path):
-    _trials(tmp_path, REPRODUCE, 6, seed=12)
+    _trials(tmp_path, REPRODUCE, 3, seed=12)

@@ -28,8 +28,6 @@ identify
 import importlib
 from typing import Any
 
-from ._version import __version__
-
 # Public names load on first use (PEP 562): `import nanostage` and the command line start
 # without numba, scipy or matplotlib, and the command line can install its signal
 # handlers before any heavy import.
@@ -64,6 +62,10 @@ _NAMES = {
 
 
 def __getattr__(name: str) -> Any:
+    if name == "__version__":  # importlib.metadata costs ~40 ms: only when asked
+        from ._version import __version__
+
+        return __version__
     if name in _SUBPACKAGES:
         return importlib.import_module(f"{__name__}.{name}")
     if name in _NAMES:

@@ -7,17 +7,22 @@ lives in its own module with an ``add_parser(sub)`` that registers it.
 
 from __future__ import annotations
 
-import argparse
+# Only what the signal handlers need is imported before main() runs: a Ctrl-C during the
+# start-up must already meet them. The subcommands load in build_parser().
 import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 from .._signals import Terminated, handle, reset, unraisable_hook
-from . import _estimate, _friction_tour, _identify, _reproduce, _simulate, _tune
-from ._common import EXIT_USAGE, Parser, UsageError
+from ._common import EXIT_USAGE, UsageError
 
-COMMANDS = (_simulate, _reproduce, _tune, _friction_tour, _estimate, _identify)
+if TYPE_CHECKING:  # pragma: no cover
+    import argparse
+
+#: the subcommand modules, in the order of ``nanostage --help``
+COMMANDS = ("_simulate", "_reproduce", "_tune", "_friction_tour", "_estimate", "_identify")
 
 __all__ = [
     "EXIT_SIGINT",
@@ -42,13 +47,16 @@ def build_parser() -> argparse.ArgumentParser:
     argparse.ArgumentParser
         Parser whose ``error`` raises :class:`UsageError` instead of exiting.
     """
+    import importlib
+
     from .._version import __version__
+    from ._common import Parser
 
     parser = Parser(prog="nanostage", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"nanostage {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     return parser
 
 

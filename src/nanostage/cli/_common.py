@@ -136,3 +136,46 @@ class Progress:
         if self.done >= self.total:
             self.stream.write("\n")
         self.stream.flush()
+
+
+def load_stages(args) -> tuple:
+    """The nominal stage (``--stage``, the controller's design model) and the simulated
+    plant (``--plant``, default: the same), checked against each other and against
+    ``--bandwidth-hz`` where the command has it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options with ``stage``, ``plant`` and possibly ``bandwidth_hz``.
+
+    Returns
+    -------
+    tuple of Stage
+        ``(stage, plant)``.
+
+    Raises
+    ------
+    UsageError
+        A plant at another control rate, or a crossover the tuning rule cannot reach on
+        the stage (the message gives the stage's real range).
+    """
+    from ..control import PID
+    from ..stage import Stage
+
+    stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
+    plant = Stage.from_toml(args.plant) if getattr(args, "plant", None) else stage
+    if plant.control_rate != stage.control_rate:
+        raise UsageError(
+            f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
+            f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
+        )
+    bandwidth = getattr(args, "bandwidth_hz", None)
+    if bandwidth is not None:
+        low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
+        if not low <= bandwidth <= high:
+            raise UsageError(
+                f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage "
+                "(phase margin 45 deg: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got "
+                f"{bandwidth:g}"
+            )
+    return stage, plant

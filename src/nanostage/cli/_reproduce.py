@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import Progress, existing_file, number, out_dir
+from ._common import Progress, existing_file, load_stages, number, out_dir
 
 
 def load_configs(path: Path | None):
@@ -35,11 +35,9 @@ def load_configs(path: Path | None):
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from ..stage import Stage
     from ..studies import progress_steps, reproduce
 
-    stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
-    plant = Stage.from_toml(args.plant) if args.plant else None
+    stage, plant = load_stages(args)
     constant, adaptive = load_configs(args.observer_config)
     bar = Progress(progress_steps(), "reproduce")
     done = reproduce(

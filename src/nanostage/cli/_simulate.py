@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ._common import NM, UsageError, existing_file, number, out_dir
+from ._common import NM, UsageError, existing_file, load_stages, number, out_dir
 
 #: shortest amplitude or distance (nm): below it a reference's variance underflows the
 #: NRMSE (paper eq. 8) and no interferometer resolves it
@@ -105,42 +105,23 @@ def _reference(args: argparse.Namespace, rate: float):
     return ref, (grid_count(duration, rate) - 1) / rate, 0.0, meta, label
 
 
-def _controller(args: argparse.Namespace, stage):
-    from ..control import PID
-
-    low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
-    if not low <= args.bandwidth_hz <= high:
-        raise UsageError(
-            f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage (phase "
-            f"margin 45 deg: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got "
-            f"{args.bandwidth_hz:g}"
-        )
-    return PID.for_stage(stage, args.bandwidth_hz)
-
-
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from .._version import __version__
+    from ..control import PID
     from ..io import atomic_write_text, staged_directory
     from ..sim import simulate_to
-    from ..stage import Stage
 
     # the controller is designed on the nominal stage; the plant is what is simulated
-    stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
-    plant = Stage.from_toml(args.plant) if args.plant else stage
-    if plant.control_rate != stage.control_rate:
-        raise UsageError(
-            f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
-            f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
-        )
+    stage, plant = load_stages(args)
     if args.trace_rate is not None and args.trace_rate > stage.control_rate:
         raise UsageError(
             f"--trace-rate must be in (0, {stage.control_rate:g}] Hz (the control rate), "
             f"got {args.trace_rate:g}"
         )
     ref, end, start, traj_meta, label = _reference(args, stage.control_rate)
-    pid = _controller(args, stage)
+    pid = PID.for_stage(stage, args.bandwidth_hz)
     observer = None
     if args.observer != "none":
         from ._reproduce import load_configs

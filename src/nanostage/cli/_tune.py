@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import Progress, UsageError, existing_file, number, out_dir
+from ._common import Progress, UsageError, existing_file, load_stages, number, out_dir
 
 
 def _trajectories(text: str) -> tuple[str, ...]:
@@ -21,11 +21,9 @@ def _trajectories(text: str) -> tuple[str, ...]:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
-    from ..stage import Stage
     from ..studies.tune import tune
 
-    stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
-    plant = Stage.from_toml(args.plant) if args.plant else None
+    stage, plant = load_stages(args)
     if args.budget < 2 and "linear" in args.trajectories:
         raise UsageError("--budget must be >= 2")
     bar = Progress(args.budget, "tune")

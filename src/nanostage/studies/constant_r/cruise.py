@@ -100,6 +100,8 @@ class CruiseOutcome:
         NRMSE of the whole move (%), the founding paper's eq. (8).
     stable : bool
         The simulator's flag (False: diverged or saturated).
+    limit_cycle : bool
+        The error kept oscillating over the move (the simulator's verdict), stable or not.
     reason : str
         Why not stable.
     """
@@ -114,6 +116,7 @@ class CruiseOutcome:
     min_velocity_ratio: float
     nrmse_percent: float
     stable: bool
+    limit_cycle: bool = False
     reason: str = ""
 
 
@@ -154,5 +157,6 @@ def _measure(label, controller, bandwidth_hz, result, mask, rate) -> CruiseOutco
         else nan,
         nrmse_percent=result.nrmse() if result.t.size > 1 else nan,
         stable=result.stable,
+        limit_cycle=result.limit_cycle,
         reason=result.reason,
     )

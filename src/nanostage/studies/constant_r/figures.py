@@ -70,6 +70,7 @@ def study_html(study: CruiseStudyView) -> str:
         ("min_velocity_ratio", "v_min / v_max"),
         ("nrmse_percent", "NRMSE (%)"),
         ("stable", "stable"),
+        ("limit_cycle", "limit cycle"),
         ("reason", "note"),
     ]
     head = "".join(f"<th>{e(t)}</th>" for _, t in cols)

@@ -130,6 +130,11 @@ class RunOutcome:
         The run's stability flag.
     reason : str
         Why not stable ("" if stable).
+    limit_cycle : bool
+        The error kept oscillating over the metric window (see
+        :class:`~nanostage.SimulationResult`).
+    tracking : bool or None
+        The position followed the reference over the metric window.
     result : SimulationResult or None
         The whole run, if kept.
     """
@@ -140,6 +145,8 @@ class RunOutcome:
     peak_error_nm: float
     stable: bool
     reason: str
+    limit_cycle: bool = False
+    tracking: bool | None = True
     result: SimulationResult | None = None
 
 
@@ -186,8 +193,8 @@ def run_one(
     pid, compensator = build_controller(
         spec.controller, stage, bandwidth_hz, config=config, adaptive=adaptive
     )
-    result = simulate(plant, ref, pid, compensator, seed=seed)
     start = metric_start(spec)
+    result = simulate(plant, ref, pid, compensator, seed=seed, metric_start=start)
     return RunOutcome(
         spec=spec,
         nrmse_percent=result.nrmse(start),
@@ -195,6 +202,8 @@ def run_one(
         peak_error_nm=result.peak_error(start) * 1e9,
         stable=result.stable,
         reason=result.reason,
+        limit_cycle=result.limit_cycle,
+        tracking=result.tracking,
         result=result if spec.keep else None,
     )
 

@@ -122,11 +122,15 @@ def _header(rep: StudyView) -> str:
         "adaptive R", rep.adaptive, rep.stage
     )
     unstable = [o for o in rep.outcomes if not o.stable]
+    cycling = [o.spec.name for o in rep.outcomes if o.limit_cycle]
+    lost = [o.spec.name for o in rep.outcomes if o.tracking is False]
     stab = (
         "every run stable"
         if not unstable
         else "unstable runs: " + "; ".join(f"{o.spec.name} ({o.reason})" for o in unstable)
     )
+    stab += "; in a limit cycle: " + (", ".join(cycling) if cycling else "none")
+    stab += "; not tracking: " + (", ".join(lost) if lost else "none")
     if rep.plant is rep.stage or rep.plant.to_dict() == rep.stage.to_dict():
         plant = "<p>The simulated plant is the nominal stage.</p>\n"
     else:

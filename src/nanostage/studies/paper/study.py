@@ -213,6 +213,8 @@ class Reproduction:
             "linear_ratio_constant_r": lin[Controller.PID] / lin[Controller.PID_KF],
             "linear_ratio_adaptive_r": lin[Controller.PID] / lin[Controller.PID_KF_ADAPTIVE],
             "all_stable": all(o.stable for o in self.outcomes),
+            "runs_in_a_limit_cycle": [o.spec.name for o in self.outcomes if o.limit_cycle],
+            "runs_not_tracking": [o.spec.name for o in self.outcomes if o.tracking is False],
         }
 
     def summary(self) -> dict[str, Any]:
