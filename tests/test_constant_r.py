@@ -33,6 +33,7 @@ CONTROLLERS = tuple(Controller)
 DISTANCE = 1.5e-3
 TELLING = "Stribeck at cruise, PID 30 Hz"
 ROW_KEYS = {
+    "limit_cycle",
     "condition",
     "justification",
     "controller",

@@ -200,7 +200,7 @@ def _run_condition(job: tuple) -> tuple[list[CruiseOutcome], dict, np.ndarray]:
         nan = math.nan
         skipped = [
             CruiseOutcome(
-                cond.label, c, cbw, nan, nan, nan, nan, nan, nan, False, f"skipped: {exc}"
+                cond.label, c, cbw, nan, nan, nan, nan, nan, nan, False, reason=f"skipped: {exc}"
             )
             for c in Controller
         ]
