@@ -172,3 +172,19 @@ def closed_loop(stage, ref, pid, observer, friction, seed):
             noise = stage.sensor_noise * rng.standard_normal() if stage.sensor_noise > 0 else 0.0
             samples.append(quantize(x + noise, stage.sensor_resolution))
     return out
+
+
+def recorded(result):
+    """A SimulationResult's signals in the column order of :func:`closed_loop`."""
+    return np.column_stack(
+        [
+            result.reference,
+            result.position,
+            result.measured_position,
+            result.velocity,
+            result.current,
+            result.friction,
+            result.friction_estimate,
+            result.innovation,
+        ]
+    )

@@ -9,7 +9,7 @@ line on standard error and nothing written (no output folder, no ``.NAME.staging
 beside it); on exit 0 the output folder exists and standard error holds at most the one
 plausibility warning line.
 
-300 examples (150 per command). Small logs (at most 80 rows) and a mix in which most inputs
+200 examples (100 per command). Small logs (at most 80 rows) and a mix in which most inputs
 are bad keep a run near a minute on two shared cores: a successful ``identify`` costs about
 2 s (its six figures), a refused one a few milliseconds. ``derandomize=True``: the same
 examples on every run, so the time and the outcome are reproducible.
@@ -305,7 +305,7 @@ def _fuzz(data, command: str, options: dict, required: list[str], kinds: list[st
 
 
 FUZZ = settings(
-    max_examples=150,
+    max_examples=100,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

@@ -63,7 +63,8 @@ def _trials(tmp_path: Path, args: list[str], n: int, seed: int) -> None:
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         elapsed = time.perf_counter() - sent
-        assert "Traceback" not in err, (trial, sig, err)
+        if "Traceback" in err:
+            pytest.fail(f"trial {trial}, {sig!r}, status {proc.returncode}:\n{err}")
         if proc.returncode != 0:  # the signal landed before the run ended
             assert proc.returncode == EXPECTED_STATUS[sig], (trial, sig, proc.returncode, err)
             if sig != signal.SIGKILL:

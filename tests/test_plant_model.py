@@ -36,18 +36,7 @@ def test_loop_equals_numpy_twin_with_a_plant_unlike_its_model(adaptive):
     res = simulate(plant, traj, pid, obs, seed=3)
     ref = reference_at_control_rate(traj, plant.control_rate)
     twin = naive.closed_loop(plant, ref, pid, obs, naive.LuGreTwin(**LUGRE), 3)
-    got = np.column_stack(
-        [
-            res.reference,
-            res.position,
-            res.measured_position,
-            res.velocity,
-            res.current,
-            res.friction,
-            res.friction_estimate,
-            res.innovation,
-        ]
-    )
+    got = naive.recorded(res)
     scale = np.abs(twin).max(axis=0)
     scale[scale == 0] = 1.0
     assert res.stable

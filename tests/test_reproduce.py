@@ -115,14 +115,13 @@ def test_python_reproduce_writes_what_the_cli_writes(out, tmp_path):
 
     dest = tmp_path / "py"
     done = nanostage.reproduce(out=dest)
-    for name in ("sine_nrmse.csv", "linear.csv"):
-        assert (dest / name).read_bytes() == (out / name).read_bytes(), name
+    # the same run twice: every file byte for byte but run.json (time of publishing, wall
+    # times), the report and the figures included
     assert sorted(p.name for p in dest.iterdir()) == sorted(p.name for p in out.iterdir())
-    cli = json.loads((out / "summary.json").read_text())
+    for path in sorted(dest.iterdir()):
+        if path.name != "run.json":
+            assert path.read_bytes() == (out / path.name).read_bytes(), path.name
     py = json.loads((dest / "summary.json").read_text())
-    assert {k: v for k, v in py.items() if k != "wall_time_s"} == {
-        k: v for k, v in cli.items() if k != "wall_time_s"
-    }
     assert py == json.loads(json.dumps(done.summary, default=str))
 
 

@@ -1,14 +1,11 @@
 """Two runs with the same inputs and seed write byte-identical output folders, but for
-run.json, the one file that holds what differs (the time of publishing, wall times)."""
+run.json, the one file that holds what differs (the time of publishing, wall times).
+(reproduce: tests/test_reproduce.py::test_python_reproduce_writes_what_the_cli_writes.)"""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
-
-import pytest
 
 from nanostage.cli import main
 from nanostage.io import RUN_FILE
@@ -55,13 +52,3 @@ def test_estimate_twice_writes_the_same_folder(tmp_path):
     ]
     a, b = _twice(tmp_path, argv)
     assert a == b and "estimate.csv" in a
-
-
-@pytest.mark.slow
-def test_reproduce_twice_writes_the_same_folder(tmp_path):
-    outs = [tmp_path / "a", tmp_path / "b"]
-    for out in outs:
-        cmd = [sys.executable, "-m", "nanostage.cli", "reproduce", "--out", str(out)]
-        subprocess.run(cmd, check=True, capture_output=True)
-    a, b = (_files(out) for out in outs)
-    assert a == b and {"report.html", "summary.json", "sine_nrmse.csv"} <= set(a)

@@ -42,18 +42,7 @@ def _compare(stage, twin_friction, observer, duration=0.15, seed=3):
     res = simulate(stage, ref_traj, pid, observer, seed=seed)
     ref = reference_at_control_rate(ref_traj, stage.control_rate)
     twin = naive.closed_loop(stage, ref, pid, observer, twin_friction, seed)
-    got = np.column_stack(
-        [
-            res.reference,
-            res.position,
-            res.measured_position,
-            res.velocity,
-            res.current,
-            res.friction,
-            res.friction_estimate,
-            res.innovation,
-        ]
-    )
+    got = naive.recorded(res)
     assert res.stable
     return got, twin
 
