@@ -25,6 +25,7 @@ _pending: list[int] = []
 _depth = 0
 # a signal is being raised: repeats are ignored while the first one unwinds the run
 _fired = False
+_last: int | None = None
 
 
 class Terminated(BaseException):
@@ -34,14 +35,29 @@ class Terminated(BaseException):
 
 def reset() -> None:
     """Forget earlier signals (at the start of a command run in this process)."""
-    global _fired
+    global _fired, _last
     _fired = False
+    _last = None
     _pending.clear()
 
 
+def raised() -> int | None:
+    """The signal raised since :func:`reset`, if any: a C extension can turn the exception
+    into another one (an import that fails with ``ImportError``), and the command line
+    then still reports the signal.
+
+    Returns
+    -------
+    int or None
+        The signal number.
+    """
+    return _last
+
+
 def _raise_for(signum: int) -> None:
-    global _fired
+    global _fired, _last
     _fired = True
+    _last = signum
     if signum == signal.SIGINT:
         raise KeyboardInterrupt
     raise Terminated(signum)

@@ -15,7 +15,7 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
-from .._signals import Terminated, handle, reset, unraisable_hook
+from .._signals import Terminated, handle, raised, reset, unraisable_hook
 from ._common import EXIT_USAGE, UsageError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -93,25 +93,42 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
     except KeyboardInterrupt:
-        _settle(program)
-        print("nanostage: interrupted (SIGINT)", file=sys.stderr)
-        return EXIT_SIGINT
+        return _interrupted(program, signal.SIGINT)
     except Terminated:
-        _settle(program)
-        print("nanostage: terminated (SIGTERM)", file=sys.stderr)
-        return EXIT_SIGTERM
+        return _interrupted(program, signal.SIGTERM)
     except (UsageError, ValueError) as exc:
+        if raised() is not None:
+            return _interrupted(program)
         print(f"nanostage: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:
+        if raised() is not None:  # a signal that surfaced as another error
+            return _interrupted(program)
         where = getattr(exc, "filename", None) or ""
         print(f"nanostage: error: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BaseException:
+        # a signal a C extension turned into another exception (e.g. an import failing with
+        # ImportError while the signal landed in it): still the signal's one line
+        if raised() is not None:
+            return _interrupted(program)
+        raise
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, signal.SIG_IGN if program else handler)
         if previous and not program:
             sys.unraisablehook = previous_hook
+
+
+def _interrupted(program: bool, signum: int | None = None) -> int:
+    """Report the signal that ended the run (``signum``, else the one raised), in one
+    line; its exit status."""
+    _settle(program)
+    if (signum or raised()) == signal.SIGINT:
+        print("nanostage: interrupted (SIGINT)", file=sys.stderr)
+        return EXIT_SIGINT
+    print("nanostage: terminated (SIGTERM)", file=sys.stderr)
+    return EXIT_SIGTERM
 
 
 def _settle(program: bool) -> None:
