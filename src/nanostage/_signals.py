@@ -26,6 +26,8 @@ _depth = 0
 # a signal is being raised: repeats are ignored while the first one unwinds the run
 _fired = False
 _last: int | None = None
+# the command has reported the signal: nothing is to be sent again
+_reported = False
 
 
 class Terminated(BaseException):
@@ -35,10 +37,17 @@ class Terminated(BaseException):
 
 def reset() -> None:
     """Forget earlier signals (at the start of a command run in this process)."""
-    global _fired, _last
+    global _fired, _last, _reported
     _fired = False
     _last = None
+    _reported = False
     _pending.clear()
+
+
+def reported() -> None:
+    """The command has reported the signal and is ending: a pending re-send is dropped."""
+    global _reported
+    _reported = True
 
 
 def raised() -> int | None:
@@ -107,7 +116,8 @@ RESEND_DELAY_S = 0.02
 
 def _resend(signum: int) -> None:
     time.sleep(RESEND_DELAY_S)
-    os.kill(os.getpid(), signum)
+    if not _reported:  # the signal surfaced meanwhile and was reported: done
+        os.kill(os.getpid(), signum)
 
 
 def unraisable_hook(unraisable) -> None:

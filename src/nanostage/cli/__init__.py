@@ -15,7 +15,7 @@ import threading
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
-from .._signals import Terminated, handle, raised, reset, unraisable_hook
+from .._signals import Terminated, handle, raised, reported, reset, unraisable_hook
 from ._common import EXIT_USAGE, UsageError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -99,13 +99,14 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
     except (UsageError, ValueError) as exc:
         if raised() is not None:
             return _interrupted(program)
-        print(f"nanostage: error: {exc}", file=sys.stderr)
+        print(f"nanostage: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
     except OSError as exc:
         if raised() is not None:  # a signal that surfaced as another error
             return _interrupted(program)
         where = getattr(exc, "filename", None) or ""
-        print(f"nanostage: error: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
+        text = _one_line(f"cannot write {where}: {exc.strerror or exc}")
+        print(f"nanostage: error: {text}", file=sys.stderr)
         return EXIT_USAGE
     except BaseException:
         # a signal a C extension turned into another exception (e.g. an import failing with
@@ -120,9 +121,16 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
             sys.unraisablehook = previous_hook
 
 
+def _one_line(message: object) -> str:
+    """``message`` on one line: a newline or carriage return typed into a value (a TOML
+    key, a file name) is shown escaped."""
+    return str(message).replace("\r", "\\r").replace("\n", "\\n")
+
+
 def _interrupted(program: bool, signum: int | None = None) -> int:
     """Report the signal that ended the run (``signum``, else the one raised), in one
     line; its exit status."""
+    reported()
     _settle(program)
     if (signum or raised()) == signal.SIGINT:
         print("nanostage: interrupted (SIGINT)", file=sys.stderr)
