@@ -155,8 +155,17 @@ def run() -> int:
         The exit status.
     """
     try:
-        return main(sys.argv[1:], program=True)
+        status = main(sys.argv[1:], program=True)
     except KeyboardInterrupt:  # a second signal while the first was being reported
-        return EXIT_SIGINT
+        status = EXIT_SIGINT
     except Terminated:
-        return EXIT_SIGTERM
+        status = EXIT_SIGTERM
+    if status in (EXIT_SIGINT, EXIT_SIGTERM):
+        # the run is cleaned up and reported: leave now, before the interpreter's own
+        # shutdown (which restores default signal handling) can meet a late signal
+        import os
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    return status
