@@ -121,7 +121,8 @@ def _resend(signum: int) -> None:
 
 
 def unraisable_hook(unraisable) -> None:
-    """``sys.unraisablehook``: a signal's exception swallowed in a callback is sent again.
+    """``sys.unraisablehook``: a signal's exception swallowed in a callback is sent again;
+    once a signal is ending the run, other unraisable errors are not printed.
 
     Parameters
     ----------
@@ -135,5 +136,9 @@ def unraisable_hook(unraisable) -> None:
         _fired = False
         signum = signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM
         threading.Thread(target=_resend, args=(signum,), daemon=True).start()
+        return
+    if _last is not None:
+        # a signal is ending the run: what a library it interrupted half-way reports from
+        # its destructors (llvmlite's, for one) is the interruption's noise, not news
         return
     sys.__unraisablehook__(unraisable)
