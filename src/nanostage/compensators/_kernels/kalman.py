@@ -118,20 +118,68 @@ def run_filter(Fm, Bm, Qm, r, rs, d, x, P, current, position, out, innovation):
 
 
 @njit(cache=True, inline="always")
+def _variance_flat(p, s, v_pred):
+    """:func:`measurement_variance` read from the flat layout (same arithmetic)."""
+    if p[P_R + R_KIND] == VELOCITY_SCALED:
+        factor = 1.0 + (abs(v_pred) / p[P_R + R_VREF]) ** p[P_R + R_EXP]
+        return p[P_R + R_BASE] * min(factor, p[P_R + R_MAX])
+    return p[P_R + R_BASE]
+
+
+@njit(cache=True, inline="always")
 def kalman_step(p, s, u, y, out):
     """The filter as a compensator: predict(``u``), update(``y``, m) on the flat layout.
 
+    The arithmetic of :func:`kf_step`, operation for operation (the results are the same
+    to the bit), indexed straight into ``p`` and ``s``: no array view is made per step.
     Writes ``out[0] = F_hat`` (N) and ``out[1]`` the innovation (m); returns the
     feedforward current ``F_hat / k_A`` with the filter's own nominal ``k_A``.
     """
-    Fm = p[P_F:P_B].reshape((NX, NX))
-    Qm = p[P_Q:P_D].reshape((NX, NX))
-    d = p[P_D:P_KA]
-    x = s[S_X:S_P]
-    P = s[S_P:S_TMP].reshape((NX, NX))
-    tmp = s[S_TMP:S_R].reshape((NX, NX))
-    innov = kf_step(Fm, p[P_B:P_Q], Qm, p[P_R:N_PARAMS], s[S_R:], d, x, P, u, y / d[0], tmp)
-    f_hat = x[FR] * d[FR]
+    z = y / p[P_D]
+    # predict: x = F x + B u
+    for i in range(NX):
+        acc = p[P_B + i] * u
+        for j in range(i, NX):
+            acc += p[P_F + NX * i + j] * s[S_X + j]
+        s[S_X + i] = acc
+    # P = F P F' + Q: tmp = F P, then the upper triangle of tmp F'
+    for i in range(NX):
+        for j in range(NX):
+            acc = 0.0
+            for k in range(i, NX):
+                acc += p[P_F + NX * i + k] * s[S_P + NX * k + j]
+            s[S_TMP + NX * i + j] = acc
+    for i in range(NX):
+        for j in range(i, NX):
+            acc = p[P_Q + NX * i + j]
+            for k in range(j, NX):
+                acc += s[S_TMP + NX * i + k] * p[P_F + NX * j + k]
+            s[S_P + NX * i + j] = acc
+            s[S_P + NX * j + i] = acc
+    Rk = _variance_flat(p, s, s[S_X + V] * p[P_D + V])
+    # innovation y = z - H x, S = H P H' + R, K = P H' / S
+    innov = z - s[S_X]
+    S = s[S_P] + Rk
+    k0 = s[S_P] / S
+    k1 = s[S_P + NX] / S
+    k2 = s[S_P + 2 * NX] / S
+    k3 = s[S_P + 3 * NX] / S
+    s[S_X] += k0 * innov
+    s[S_X + 1] += k1 * innov
+    s[S_X + 2] += k2 * innov
+    s[S_X + 3] += k3 * innov
+    # Joseph form, as in kf_step
+    k = (k0, k1, k2, k3)
+    for i in range(NX):
+        for j in range(NX):
+            s[S_TMP + NX * i + j] = s[S_P + NX * i + j] - k[i] * s[S_P + j]
+    for i in range(NX):
+        ti0 = s[S_TMP + NX * i]
+        for j in range(i, NX):
+            pij = s[S_TMP + NX * i + j] - ti0 * k[j] + k[i] * Rk * k[j]
+            s[S_P + NX * i + j] = pij
+            s[S_P + NX * j + i] = pij
+    f_hat = s[S_X + FR] * p[P_D + FR]
     out[0] = f_hat
-    out[1] = innov * d[0]
+    out[1] = innov * p[P_D]
     return f_hat / p[P_KA]
