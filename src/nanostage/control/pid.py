@@ -87,7 +87,7 @@ class PID:
         set_(self, "nonlinear_gain", check.in_range("nonlinear_gain", self.nonlinear_gain, 0, 1e3))
         set_(self, "nonlinear_width", check.positive("nonlinear_width", self.nonlinear_width, "m"))
         limit = self.output_limit
-        if not (isinstance(limit, float | int) and limit == math.inf):
+        if not (isinstance(limit, float) and limit == math.inf):  # inf: no limit
             limit = check.positive("output_limit", limit, "A")
         set_(self, "output_limit", float(limit))
 
