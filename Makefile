@@ -22,9 +22,11 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check src tests benchmarks examples
 	$(BIN)/lint-imports --no-cache
 
-# The whole suite, then the kernel subset again with the JIT off (pure-Python path).
+# The whole suite on every core (the timing-sensitive tests alone after it), then the
+# kernel subset again with the JIT off (pure-Python path).
 test: lint
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto -m "not serial"
+	$(BIN)/python -m pytest -q -m serial
 	NUMBA_DISABLE_JIT=1 $(BIN)/python -m pytest -q -m kernel -p no:cacheprovider
 
 demo: $(STAMP)

@@ -89,10 +89,12 @@ def _trials(tmp_path: Path, args: list[str], n: int, seed: int) -> None:
     assert outcomes["old"] > 0, outcomes
 
 
+@pytest.mark.serial
 def test_simulate_killed_at_random_moments(tmp_path):
     _trials(tmp_path, SIMULATE, 30, seed=11)
 
 
 @pytest.mark.slow
+@pytest.mark.serial
 def test_reproduce_killed_at_random_moments(tmp_path):
     _trials(tmp_path, REPRODUCE, 3, seed=12)

@@ -120,6 +120,7 @@ def test_negative_numbers_are_values_not_options(tmp_path):
     assert not (tmp_path / "x").exists()
 
 
+@pytest.mark.serial
 @pytest.mark.parametrize(("sig", "status"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_ends_reproduce_cleanly_with_its_workers(tmp_path, sig, status):
     out = tmp_path / "rep"
