@@ -29,7 +29,11 @@ GOOD_F = np.array([0.5, 2.0, 2.0, -3.0])
 # ------------------------------------------------------------------------ validation
 
 
-@pytest.mark.parametrize("bad", [None, object(), {"coulomb_force": 1.0}, LuGre, "lugre"], ids=repr)
+@pytest.mark.parametrize(
+    "bad",
+    [None, object(), {"coulomb_force": 1.0}, LuGre, "lugre"],
+    ids=["None", "object", "dict", "class", "str"],
+)
 def test_response_refuses_a_non_model(bad):
     with pytest.raises(ValueError, match=r"^model must be a nanostage\.friction model"):
         response(bad, GOOD_V, 1e-4)
