@@ -52,6 +52,7 @@ _NAMES = {
     "rms": "metrics",
     "SimulationResult": "sim",
     "simulate": "sim",
+    "FlexibleMode": "mode",
     "Stage": "stage",
     "reproduce": "studies",
     "tune": "studies.tune",
@@ -82,6 +83,7 @@ def __dir__() -> list[str]:
 __all__ = [
     "PID",
     "ConstantR",
+    "FlexibleMode",
     "KalmanFrictionObserver",
     "SimulationResult",
     "Stage",

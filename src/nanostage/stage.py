@@ -15,6 +15,7 @@ from .friction import GMS, FrictionModel
 from .friction import registry as friction_registry
 from .io import atomic_write_text
 from .io.tomlfile import read_toml
+from .mode import FlexibleMode
 
 # layout of Stage.pack(), read by the simulation kernel
 (
@@ -32,25 +33,40 @@ from .io.tomlfile import read_toml
     OFFSET,
     RIPPLE_AMP,
     RIPPLE_PERIOD,
-) = range(14)
-N_PACKED = 14
+    HAS_MODE,
+    CMD_DELAY,
+    HALL_PITCH,
+) = range(17)
+#: start of the mode's free ZOH table (4 x 4, row-major; rows x1 increment, v1, d, d';
+#: columns v1, d, d', F; see FlexibleMode.zoh), then of its clamped table (2 x 2, rows
+#: and columns d, d'); zeros for a rigid stage
+ZOH = 17
+ZOH_CLAMPED = ZOH + 16
+N_PACKED = ZOH_CLAMPED + 4
 #: allowed slider mass (kg) and force constant (N/A)
 MASS_RANGE = (1e-6, 1e6)
 FORCE_CONSTANT_RANGE = (1e-6, 1e6)
+#: allowed command delay (control periods) and Hall electrical period (m)
+COMMAND_DELAY_MAX = 100
+HALL_PITCH_MAX = 10.0
 
 
 @dataclass(frozen=True)
 class Stage:
     """One axis of a voice-coil-driven positioning stage (SI units).
 
-    Plant: ``m dv/dt = k_A (i + i_offset) + F_noise + F_ripple(x) - F_friction``, with
-    ``i`` the command quantised by a ``dac_bits`` DAC over ``[-current_limit,
-    current_limit]`` and held over the control period, ``F_ripple = A sin(2 pi x / p)``
-    the position-dependent force ripple of the voice coils and ``F_noise`` white force
-    noise held over each sensor sample. The interferometer samples the position at
-    ``sensor_rate`` with white noise, quantised to ``sensor_resolution`` and delayed by
-    ``measurement_delay`` samples; the controller reads the latest sample at
-    ``control_rate``. Every value of :meth:`default` is explained in ``docs/stage.md``.
+    Plant: ``m dv/dt = k_A h(x) (i + i_offset) + F_noise + F_ripple(x) - F_friction``,
+    with ``i`` the command quantised by a ``dac_bits`` DAC over ``[-current_limit,
+    current_limit]``, applied ``command_delay`` control periods after the controller
+    computed it and held over the control period, ``F_ripple = A sin(2 pi x / p)`` the
+    position-dependent force ripple of the motor, ``h(x)`` the six-step Hall commutation
+    factor (1 when ``hall_pitch`` is 0) and ``F_noise`` white force noise held over each
+    sensor sample. With a ``mode`` the slider is two bodies (:class:`FlexibleMode`): the
+    motor and the friction act on body 1, the interferometer sees body 2. The
+    interferometer samples the position at ``sensor_rate`` with white noise, quantised to
+    ``sensor_resolution`` and delayed by ``measurement_delay`` samples; the controller
+    reads the latest sample at ``control_rate``. Every value of :meth:`default` is
+    explained in ``docs/stage.md``.
 
     Parameters
     ----------
@@ -84,6 +100,17 @@ class Stage:
         Amplitude of the position-dependent motor force ripple (N), >= 0.
     ripple_period : float
         Spatial period of the force ripple (m), > 0.
+    mode : FlexibleMode or None
+        The first structural mode (None: a rigid slider).
+    command_delay : int
+        Control periods between the controller's output and the amplifier, 0 to 100: the
+        current computed at period ``k`` reaches the plant at ``k + command_delay``.
+    hall_pitch : float
+        Electrical period of a 3-phase motor commutated six-step on Hall sensors (m), in
+        [0, 10]; 0 is ideal commutation. Otherwise the force factor is
+        ``h = cos(theta_e - theta_hat)``, ``theta_e = 2 pi x1 / hall_pitch`` and
+        ``theta_hat`` the centre of the 60-degree Hall sector holding ``theta_e``: it
+        ripples between ``cos(30 deg)`` and 1 with period ``hall_pitch / 6``.
 
     Examples
     --------
@@ -108,6 +135,9 @@ class Stage:
     offset_current: float = 0.0
     ripple_amplitude: float = 0.0
     ripple_period: float = 0.02
+    mode: FlexibleMode | None = None
+    command_delay: int = 0
+    hall_pitch: float = 0.0
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -167,6 +197,20 @@ class Stage:
             check.nonnegative("ripple_amplitude", self.ripple_amplitude, "N"),
         )
         set_(self, "ripple_period", check.positive("ripple_period", self.ripple_period, "m"))
+        if self.mode is not None and not isinstance(self.mode, FlexibleMode):
+            raise ValueError(
+                f"mode must be a nanostage.FlexibleMode or None, got {type(self.mode).__name__}"
+            )
+        set_(
+            self,
+            "command_delay",
+            check.integer("command_delay", self.command_delay, 0, COMMAND_DELAY_MAX),
+        )
+        set_(
+            self,
+            "hall_pitch",
+            check.in_range("hall_pitch", self.hall_pitch, 0.0, HALL_PITCH_MAX, "m"),
+        )
 
     # -- derived -----------------------------------------------------------------------
     @property
@@ -207,7 +251,31 @@ class Stage:
         p[OFFSET] = self.offset_current
         p[RIPPLE_AMP] = self.ripple_amplitude
         p[RIPPLE_PERIOD] = self.ripple_period
+        p[HAS_MODE] = 0.0 if self.mode is None else 1.0
+        p[CMD_DELAY] = self.command_delay
+        p[HALL_PITCH] = self.hall_pitch
+        p[ZOH:] = 0.0
+        if self.mode is not None:
+            free, clamped = self.mode.zoh(self.mass, 1.0 / (self.sensor_rate * self.substeps))
+            p[ZOH:ZOH_CLAMPED] = free.ravel()
+            p[ZOH_CLAMPED:N_PACKED] = clamped.ravel()
         return p
+
+    def force_to_position(self) -> tuple[np.ndarray, np.ndarray]:
+        """Continuous transfer function from motor force to the sensed position.
+
+        ``1 / (m s^2)`` for a rigid slider; with a mode, ``X2 / F`` of
+        :meth:`FlexibleMode.transfer_function`. Friction, delays, sampling and the Hall
+        factor are left out.
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            Numerator and denominator coefficients, highest power first.
+        """
+        if self.mode is None:
+            return np.array([1.0]), np.array([self.mass, 0.0, 0.0])
+        return self.mode.transfer_function(self.mass)
 
     def replace(self, **changes: Any) -> Stage:
         """A copy with ``changes`` applied (validated again).
@@ -283,7 +351,14 @@ class Stage:
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            out[f.name] = friction_registry.to_dict(value) if f.name == "friction" else value
+            if f.name == "friction":
+                out[f.name] = friction_registry.to_dict(value)
+            elif f.name == "mode":
+                # TOML has no null: a rigid stage has no [mode] table
+                if value is not None:
+                    out[f.name] = value.to_dict()
+            else:
+                out[f.name] = value
         return out
 
     @classmethod
@@ -293,8 +368,9 @@ class Stage:
         Parameters
         ----------
         data : dict
-            Stage fields; ``friction`` a table with a ``model`` key. Missing fields take
-            the defaults of :meth:`default`.
+            Stage fields; ``friction`` a table with a ``model`` key, ``mode`` (optional)
+            a table of :class:`FlexibleMode` fields. Missing fields take the defaults of
+            :meth:`default`; no ``mode`` means a rigid slider.
         source : str
             Where the data came from, for error messages.
 
@@ -315,7 +391,10 @@ class Stage:
         merged = {**base, **data}
         try:
             friction = friction_registry.from_dict(merged.pop("friction"))
-            return cls(friction=friction, **merged)
+            mode = merged.pop("mode", None)
+            if mode is not None:
+                mode = FlexibleMode.from_dict(mode)
+            return cls(friction=friction, mode=mode, **merged)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
 
@@ -346,7 +425,8 @@ class Stage:
         Returns
         -------
         str
-            The TOML text (SI units; the friction model in a ``[friction]`` table).
+            The TOML text (SI units; the friction model in a ``[friction]`` table, the
+            mode, if any, in a ``[mode]`` table).
         """
         header = "# nanostage stage, SI units (kg, N/A, A, m, Hz, N); see docs/stage.md\n"
         text = header + tomli_w.dumps(self.to_dict())
