@@ -74,23 +74,73 @@ class FlexibleMode:
         return 2.0 * math.pi * self.frequency
 
     def masses(self, total_mass: float) -> tuple[float, float]:
-        """``(m1, m2)`` (kg): the driven body and the sensed body of ``total_mass``."""
+        """The driven body's and the sensed body's masses.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+
+        Returns
+        -------
+        tuple of float
+            ``(m1, m2) = ((1 - mass_ratio) total_mass, mass_ratio total_mass)`` (kg).
+        """
         return (1.0 - self.mass_ratio) * total_mass, self.mass_ratio * total_mass
 
     def reduced_mass(self, total_mass: float) -> float:
-        """``mu = m1 m2 / (m1 + m2)`` (kg)."""
+        """The reduced mass of the two bodies.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+
+        Returns
+        -------
+        float
+            ``mu = m1 m2 / (m1 + m2)`` (kg).
+        """
         return self.mass_ratio * (1.0 - self.mass_ratio) * total_mass
 
     def stiffness(self, total_mass: float) -> float:
-        """Spring ``k = w^2 mu`` (N/m)."""
+        """The coupling spring.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+
+        Returns
+        -------
+        float
+            ``k = w^2 mu`` (N/m).
+        """
         return self.omega**2 * self.reduced_mass(total_mass)
 
     def damper(self, total_mass: float) -> float:
-        """Damper ``c = 2 zeta w mu`` (N s/m)."""
+        """The coupling damper.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+
+        Returns
+        -------
+        float
+            ``c = 2 zeta w mu`` (N s/m).
+        """
         return 2.0 * self.damping * self.omega * self.reduced_mass(total_mass)
 
     def to_dict(self) -> dict[str, float]:
-        """The three fields as plain floats (the ``[mode]`` table of a stage TOML)."""
+        """The three fields as plain floats.
+
+        Returns
+        -------
+        dict
+            The ``[mode]`` table of a stage TOML, for :meth:`from_dict`.
+        """
         return {
             "frequency": self.frequency,
             "damping": self.damping,
@@ -135,6 +185,11 @@ class FlexibleMode:
             v1' = (F - k d - c d') / m1
             d'' = F / m1 - (k d + c d') / mu
 
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+
         Returns
         -------
         tuple of numpy.ndarray
@@ -160,6 +215,13 @@ class FlexibleMode:
 
         ``[[Ad, Bd], [0, 1]] = expm([[A, B], [0, 0]] dt)`` (Van Loan), with
         :func:`scipy.linalg.expm`.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
+        dt : float
+            Step length (s).
 
         Returns
         -------
@@ -192,6 +254,11 @@ class FlexibleMode:
 
         ``(c s + k) / (s^2 (m1 m2 s^2 + (m1 + m2)(c s + k)))``: the mass line
         ``1 / (M s^2)`` at low frequency, a resonance at ``w`` and no anti-resonance.
+
+        Parameters
+        ----------
+        total_mass : float
+            ``m1 + m2`` (kg), the stage's mass.
 
         Returns
         -------
