@@ -6,6 +6,8 @@ Everything is measured in this run, on this machine:
    paper's observer (4 s sine at 0.5 Hz / 2000 nm, and the 10 mm linear move with return);
 2. the same loop written plainly in Python/NumPy (``tests/naive.py``, the reference the
    tests compare against) and the ratio;
+2b. the flexible plant (a 250 Hz mode, one period of command delay, Hall commutation) on
+   the same sine, as a ratio to the rigid default measured just before it;
 3. one observer step (predict + update) in ns against filterpy's ``KalmanFilter`` and the
    ratio;
 4. cold start: a fresh interpreter with an empty numba cache, import plus the first
@@ -35,6 +37,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 import naive  # noqa: E402
 from nanostage import (  # noqa: E402
     PID,
+    FlexibleMode,
     KalmanFrictionObserver,
     Stage,
     point_to_point,
@@ -81,6 +84,24 @@ def closed_loop() -> None:
     print(f"  plain NumPy twin           real-time factor {rtf_naive:9.2f}")
     print(f"  ratio compiled / NumPy     {rtf_sine / rtf_naive:9.0f}x   (target >= 100x)")
     print(f"  target real-time factor >= 1000: {'met' if rtf_sine >= 1000 else 'NOT met'}")
+
+
+def flexible_plant() -> None:
+    # designed on the rigid nominal stage (the plant is not the model); 40 Hz keeps the
+    # loop stable with the mode (80 Hz is not at 250 Hz: docs/stage.md)
+    nominal = Stage.default()
+    plant = nominal.replace(mode=FlexibleMode(250.0), command_delay=1, hall_pitch=0.032)
+    pid = PID.for_stage(nominal, 40.0)
+    obs = KalmanFrictionObserver.paper(nominal)
+    ref = sine(2e-6, 0.5, 4.0, nominal.control_rate)
+    simulate(plant, ref, pid, obs)  # compile or load the cache
+    t_rigid = best_of(lambda: simulate(nominal, ref, pid, obs))
+    t_flex = best_of(lambda: simulate(plant, ref, pid, obs))
+    print("flexible plant (250 Hz mode, command delay 1, Hall commutation), 4 s sine")
+    print(
+        f"  real-time factor rigid {ref.duration / t_rigid:9.0f}   flexible "
+        f"{ref.duration / t_flex:9.0f}   ratio flexible / rigid {t_rigid / t_flex:5.2f}"
+    )
 
 
 def observer_step() -> None:
@@ -153,5 +174,6 @@ def starts() -> None:
 
 if __name__ == "__main__":
     closed_loop()
+    flexible_plant()
     observer_step()
     starts()

@@ -1,14 +1,16 @@
 """Slow, obvious twins of the compiled kernels, written from the documented equations.
 
-Plain Python and NumPy only; nothing here imports a nanostage kernel. Tests compare the
-compiled code against these.
+Plain Python and NumPy (SciPy's expm for the flexible mode) only; nothing here imports a
+nanostage kernel. Tests compare the compiled code against these.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
+from scipy.linalg import expm
 
 
 def stribeck_g(v, Fc, Fs, vs, delta):
@@ -90,6 +92,52 @@ class GMSTwin:
         return total
 
 
+def hall_factor(x, pitch):
+    """Six-step commutation: cos(theta - theta_hat), theta_hat the centre of the 60-degree
+    Hall sector holding theta = 2 pi x / pitch; 1 for ideal commutation (pitch 0)."""
+    if pitch == 0:
+        return 1.0
+    theta = 2 * math.pi * x / pitch
+    sector = math.floor(theta / (math.pi / 3))
+    return math.cos(theta - (sector + 0.5) * math.pi / 3)
+
+
+class TwoBodyTwin:
+    """The flexible mode in absolute coordinates z = (x1, v1, x2, v2), ZOH of the force on
+    body 1 by Van Loan's expm([[A, B], [0, 0]] dt); body 1 clamped: body 2 on its spring."""
+
+    def __init__(self, mode, total_mass, dt):
+        m1, m2 = (1 - mode.mass_ratio) * total_mass, mode.mass_ratio * total_mass
+        w = 2 * math.pi * mode.frequency
+        mu = m1 * m2 / (m1 + m2)
+        k, c = w**2 * mu, 2 * mode.damping * w * mu
+        a = np.array(
+            [
+                [0, 1, 0, 0],
+                [-k / m1, -c / m1, k / m1, c / m1],
+                [0, 0, 0, 1],
+                [k / m2, c / m2, -k / m2, -c / m2],
+            ]
+        )
+        aug = np.zeros((5, 5))
+        aug[:4, :4] = a
+        aug[1, 4] = 1 / m1
+        e = expm(aug * dt)
+        self.ad, self.bd = e[:4, :4], e[:4, 4]
+        # (x2 - x1, v2) with x1 fixed: m2 x2'' = -k (x2 - x1) - c v2
+        self.clamped = expm(np.array([[0, 1], [-k / m2, -c / m2]]) * dt)
+
+    def step(self, z, f_motor, friction, dt):
+        """One substep; returns the new z and the friction force."""
+        # the friction force that leaves v1 = 0 at the end of the free substep
+        f_hold = f_motor + self.ad[1] @ z / self.bd[1]
+        f = friction.step(z[1], f_hold, dt)
+        if z[1] == 0 and f == f_hold:
+            e, v2 = self.clamped @ np.array([z[2] - z[0], z[3]])
+            return np.array([z[0], 0.0, z[0] + e, v2]), f
+        return self.ad @ z + self.bd * (f_motor - f), f
+
+
 def quantize(value, step):
     """Round to a multiple of step (identity for step 0)."""
     return step * math.floor(value / step + 0.5) if step > 0 else value
@@ -100,7 +148,9 @@ def closed_loop(stage, ref, pid, observer, friction, seed):
 
     ``stage`` is the plant; the controller side reads only ``pid`` (its gains and output
     limit) and ``observer`` (its model, its own k_A for the feedforward), never ``stage``.
-    Returns an array with columns ref, x, y, v, u, F, F_hat, innovation per control step.
+    Returns an array with columns ref, x, y, v, u, F, F_hat, innovation per control step;
+    with a flexible mode x and v are the sensed body's (body 2), F acts on body 1, u is the
+    controller's command (the amplifier applies it ``command_delay`` periods later).
     """
     # the documented noise: per sensor sample a force draw, then a sensor draw, from
     # default_rng(seed); a source that is off draws nothing
@@ -113,6 +163,10 @@ def closed_loop(stage, ref, pid, observer, friction, seed):
     tau = 1.0 / (2 * math.pi * pid.derivative_cutoff_hz)
 
     x, v, f = ref[0], 0.0, 0.0
+    two = None if stage.mode is None else TwoBodyTwin(stage.mode, m, dt)
+    z = np.array([x, 0.0, x, 0.0])
+    # the amplifier applies the command of command_delay periods ago (zeros before)
+    pending = deque([0.0] * stage.command_delay)
     samples = [quantize(x, stage.sensor_resolution)] * (delay + 1)
     integral = deriv = e_prev = 0.0
     u = 0.0
@@ -158,19 +212,30 @@ def closed_loop(stage, ref, pid, observer, friction, seed):
             u_cmd = -u_lim
         integral, deriv, e_prev = i_new, d_new, e
         u = min(max(quantize(u_cmd, lsb), -i_max), i_max)
-        out[k] = (ref[k], x, y, v, u, f, f_hat, innov)
+        if two is None:
+            out[k] = (ref[k], x, y, v, u, f, f_hat, innov)
+        else:
+            out[k] = (ref[k], z[2], y, z[3], u, f, f_hat, innov)
+        pending.append(u)
+        u_amp = pending.popleft()
         for _ in range(ratio):
             f_dist = stage.force_noise * rng.standard_normal() if stage.force_noise > 0 else 0.0
             for _ in range(nsub):
-                ripple = stage.ripple_amplitude * math.sin(2 * math.pi * x / stage.ripple_period)
-                f_motor = ka * (u + stage.offset_current) + f_dist + ripple
+                x1 = x if two is None else z[0]
+                ripple = stage.ripple_amplitude * math.sin(2 * math.pi * x1 / stage.ripple_period)
+                hall = hall_factor(x1, stage.hall_pitch)
+                f_motor = ka * (u_amp + stage.offset_current) * hall + f_dist + ripple
+                if two is not None:
+                    z, f = two.step(z, f_motor, friction, dt)
+                    continue
                 f_hold = f_motor + m * v / dt
                 f = friction.step(v, f_hold, dt)
                 # v + dt (f_motor - F) / m, in the kernel's form (exact 0 when sticking)
                 v = dt * (f_hold - f) / m
                 x = x + dt * v
             noise = stage.sensor_noise * rng.standard_normal() if stage.sensor_noise > 0 else 0.0
-            samples.append(quantize(x + noise, stage.sensor_resolution))
+            sensed = x if two is None else z[2]
+            samples.append(quantize(sensed + noise, stage.sensor_resolution))
     return out
 
 
