@@ -53,7 +53,7 @@ HALL_PITCH_MAX = 10.0
 
 @dataclass(frozen=True)
 class Stage:
-    """One axis of a voice-coil-driven positioning stage (SI units).
+    """One axis of a positioning stage driven by current-controlled motors (SI units).
 
     Plant: ``m dv/dt = k_A h(x) (i + i_offset) + F_noise + F_ripple(x) - F_friction``,
     with ``i`` the command quantised by a ``dac_bits`` DAC over ``[-current_limit,
@@ -302,7 +302,7 @@ class Stage:
         """The outer axis of the founding paper's 200 mm stage, as reconstructed.
 
         A 10 kg slider on ball-bearing guides (GMS friction: Coulomb 0.2 N, static
-        0.25 N, gross rolling after 2 µm of pre-rolling), two voice coils with 10 N/A in
+        0.25 N, gross rolling after 2 µm of pre-rolling), motors with 10 N/A in
         total, a 16-bit current DAC over +-2 A, an interferometer with 0.1 nm resolution
         and 0.3 nm noise at 25 kHz, and a controller at 6.25 kHz with one sample of
         transport delay. Sources and assumptions: ``docs/stage.md``.

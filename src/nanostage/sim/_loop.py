@@ -87,13 +87,50 @@ def hall_factor(theta):
 
 
 @njit(cache=True, inline="always")
-def plant_period(sp, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
+def motor_force(f_cur, f_dist, f_base, hall_k, ripple_a, ripple_k, x):
+    """``k_A (u + i_offset) h(x) + F_noise + A sin(2 pi x / p)`` at body 1's ``x``.
+
+    ``f_base = f_cur + f_dist`` is used as is when the commutation is ideal, so the rigid
+    default runs the arithmetic it always ran.
+    """
+    if hall_k != 0.0:
+        f_motor = f_cur * hall_factor(hall_k * x) + f_dist
+    else:
+        f_motor = f_base
+    if ripple_a != 0.0:
+        f_motor += ripple_a * math.sin(ripple_k * x)
+    return f_motor
+
+
+@njit(cache=True, inline="always")
+def plant_constants(sp):
+    """What :func:`plant_period` derives from ``sp``, computed once per chunk."""
+    nsub = int(sp[SUBSTEPS])
+    dt = sp[SENSOR_DT] / nsub
+    hall_k = 0.0 if sp[HALL_PITCH] == 0.0 else 2.0 * math.pi / sp[HALL_PITCH]
+    return (
+        dt,
+        sp[MASS] / dt,
+        dt / sp[MASS],
+        2.0 * math.pi / sp[RIPPLE_PERIOD],
+        hall_k,
+        int(sp[RATIO]),
+        nsub,
+        sp[HAS_MODE] != 0.0,
+    )
+
+
+# compiled once, called by both loops (not inlined: one compilation of the friction
+# dispatch serves closed_loop and open_loop)
+@njit(cache=True)
+def plant_period(sp, pc, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
     """Advance the plant over one control period at the applied current ``u`` (A).
 
     ``x, v`` body 1's position and velocity, ``d, vd`` the mode's deflection
     ``x1 - x2`` and its rate (both stay 0 on a rigid stage), ``f`` the friction, ``flips``
     the run of growing velocity sign flips; each sensor sample goes into the ring buffer
-    ``buf`` (head ``head``, ``delay + 1`` samples). Returns the new
+    ``buf`` (head ``head``, ``delay + 1`` samples); ``pc`` is
+    :func:`plant_constants` of ``sp``. Returns the new
     ``(x, v, d, vd, f, flips, head, period_flips)``.
 
     Rigid: semi-implicit Euler on ``m v' = f_motor - F`` (see docs/simulation.md). With a
@@ -103,27 +140,17 @@ def plant_period(sp, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
     the hold force) keeps body 1 exactly at rest and swings body 2 on the clamped spring.
     """
     fcode, fp, fs = friction
-    m = sp[MASS]
-    ka = sp[KA]
+    dt, m_dt, dt_m, ripple_k, hall_k, ratio, nsub, has_mode = pc
     noise = sp[SENSOR_NOISE]
     f_noise = sp[FORCE_NOISE]
-    offset = sp[OFFSET]
     res = sp[RESOLUTION]
     ripple_a = sp[RIPPLE_AMP]
-    ripple_k = 2.0 * math.pi / sp[RIPPLE_PERIOD]
-    hall_k = 0.0 if sp[HALL_PITCH] == 0.0 else 2.0 * math.pi / sp[HALL_PITCH]
-    ratio = int(sp[RATIO])
-    nsub = int(sp[SUBSTEPS])
-    dt = sp[SENSOR_DT] / nsub
-    m_dt = m / dt
-    dt_m = dt / m
-    has_mode = sp[HAS_MODE] != 0.0
+    f_cur = sp[KA] * (u + sp[OFFSET])
+    period_flips = 0
+    # the free table: rows x1 increment, v1, d, d'; columns v1, d, d', F (stage.ZOH)
     z = ZOH
     zc = ZOH_CLAMPED
-    # v1 at the end of a free substep = a1 + b1 F, with F the force on body 1 (held)
     b1 = sp[z + 7]
-    f_cur = ka * (u + offset)
-    period_flips = 0
     for _ in range(ratio):
         f_base = f_cur
         f_dist = 0.0
@@ -131,38 +158,35 @@ def plant_period(sp, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
             f_dist = f_noise * rng.standard_normal()
             f_base += f_dist
         for _ in range(nsub):
-            if hall_k != 0.0:
-                f_motor = f_cur * hall_factor(hall_k * x) + f_dist
-            else:
-                f_motor = f_base
-            if ripple_a != 0.0:
-                f_motor += ripple_a * math.sin(ripple_k * x)
+            f_motor = motor_force(f_cur, f_dist, f_base, hall_k, ripple_a, ripple_k, x)
             if has_mode:
+                # v1 at the end of a free substep is a1 + b1 (f_motor - F): the friction
+                # that leaves body 1 at rest there, spring and damper included
                 a1 = sp[z + 4] * v + sp[z + 5] * d + sp[z + 6] * vd
-                # friction that leaves body 1 at rest at the end of the free substep
                 f_hold = f_motor + a1 / b1
-                f = friction_step(fcode, fp, fs, v, f_hold, dt)
-                if v == 0.0 and f == f_hold:
-                    # stuck over the whole substep: x1 fixed, d'' = -(k d + c d') / m2
-                    v_new = 0.0
-                    d_new = sp[zc] * d + sp[zc + 1] * vd
-                    vd = sp[zc + 2] * d + sp[zc + 3] * vd
-                    d = d_new
-                else:
-                    force = f_motor - f
-                    dx = sp[z] * v + sp[z + 1] * d + sp[z + 2] * vd + sp[z + 3] * force
-                    # a1 + b1 (f_motor - F), written so that a stopping substep ends at 0
-                    v_new = b1 * (f_hold - f)
-                    d_new = sp[z + 8] * v + sp[z + 9] * d + sp[z + 10] * vd + sp[z + 11] * force
-                    vd = sp[z + 12] * v + sp[z + 13] * d + sp[z + 14] * vd + sp[z + 15] * force
-                    d = d_new
-                    x = x + dx
             else:
                 # friction that would stop the slider in this substep: f_motor + m v / dt
                 f_hold = f_motor + m_dt * v
-                f = friction_step(fcode, fp, fs, v, f_hold, dt)
+            # one call site: the friction dispatch is inlined once
+            f = friction_step(fcode, fp, fs, v, f_hold, dt)
+            if not has_mode:
                 # v + dt (f_motor - F) / m, written so that a sticking step ends at v = 0
                 v_new = dt_m * (f_hold - f)
+            elif v == 0.0 and f == f_hold:
+                # stuck over the whole substep: x1 fixed, d'' = -(k d + c d') / m2
+                v_new = 0.0
+                d_new = sp[zc] * d + sp[zc + 1] * vd
+                vd = sp[zc + 2] * d + sp[zc + 3] * vd
+                d = d_new
+            else:
+                force = f_motor - f
+                dx = sp[z] * v + sp[z + 1] * d + sp[z + 2] * vd + sp[z + 3] * force
+                # a1 + b1 (f_motor - F), written so that a stopping substep ends at 0
+                v_new = b1 * (f_hold - f)
+                d_new = sp[z + 8] * v + sp[z + 9] * d + sp[z + 10] * vd + sp[z + 11] * force
+                vd = sp[z + 12] * v + sp[z + 13] * d + sp[z + 14] * vd + sp[z + 15] * force
+                d = d_new
+                x = x + dx
             # the integration's own instability: a sign flip that grows, substep after
             # substep (a resolved motion reverses at most once per many substeps)
             if v_new * v < 0.0 and abs(v_new) > abs(v):
@@ -173,7 +197,7 @@ def plant_period(sp, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
             v = v_new
             if not has_mode:
                 x = x + dt * v
-        # the interferometer sees body 2: x2 = x1 - d
+        # the interferometer sees body 2: x2 = x1 - d (d stays 0 on a rigid stage)
         meas = x - d
         if noise > 0.0:
             meas += noise * rng.standard_normal()
@@ -213,6 +237,7 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
     lsb = sp[I_LSB]
     delay = int(sp[DELAY])
     cmd_delay = int(sp[CMD_DELAY])
+    pc = plant_constants(sp)
 
     # ring buffer of the last delay+1 sensor samples, then the command delay line
     buf = carry[C_BUF : C_BUF + delay + 1]
@@ -265,7 +290,7 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
             ubuf[uhead] = u
             uhead = uhead + 1 if uhead + 1 < cmd_delay else 0
         x, v, d, vd, f, flips, head, period_flips = plant_period(
-            sp, friction, rng, u_amp, x, v, d, vd, f, flips, buf, head, delay
+            sp, pc, friction, rng, u_amp, x, v, d, vd, f, flips, buf, head, delay
         )
         if period_flips >= FLIP_LIMIT:
             status = INTEGRATION
@@ -319,6 +344,7 @@ def open_loop(sp, friction, current, rng, trace, carry):
     """
     delay = int(sp[DELAY])
     cmd_delay = int(sp[CMD_DELAY])
+    pc = plant_constants(sp)
     buf = carry[C_BUF : C_BUF + delay + 1]
     ubuf = carry[C_BUF + delay + 1 : C_BUF + delay + 1 + cmd_delay]
     x = carry[C_X]
@@ -343,7 +369,7 @@ def open_loop(sp, friction, current, rng, trace, carry):
             ubuf[uhead] = u
             uhead = uhead + 1 if uhead + 1 < cmd_delay else 0
         x, v, d, vd, f, flips, head, _ = plant_period(
-            sp, friction, rng, u_amp, x, v, d, vd, f, flips, buf, head, delay
+            sp, pc, friction, rng, u_amp, x, v, d, vd, f, flips, buf, head, delay
         )
     carry[C_X] = x
     carry[C_V] = v
