@@ -301,3 +301,20 @@ def test_loop_with_mode_delay_and_hall_equals_numpy_twin(friction):
     scale[scale == 0] = 1.0
     assert res.stable
     assert (np.abs(got - twin).max(axis=0) / scale).max() < 1e-9
+
+
+def test_chunked_flexible_run_is_the_single_run_bit_for_bit():
+    # the mode's deflection, the command delay line and its head are carried across
+    # chunks with the rest of the loop's state (docs/simulation.md, long runs)
+    from nanostage.sim import simulate_to
+
+    nominal = Stage.default()
+    plant = nominal.replace(mode=MODE, command_delay=3, hall_pitch=0.032)
+    ref = sine(2e-6, 1.0, 0.1, plant.control_rate)
+    pid = PID.for_stage(nominal, 40.0)
+    whole = simulate(plant, ref, pid, seed=2)
+    chunks = []
+    simulate_to(chunks.append, plant, ref, pid, seed=2, chunk_samples=97)
+    for name in ("position", "velocity", "current", "friction", "measured_position"):
+        got = np.concatenate([c[name] for c in chunks])
+        assert np.array_equal(got, getattr(whole, name)), name
