@@ -37,7 +37,7 @@ from .controllers import (
     observer_bandwidth_hz,
     pid_system,
 )
-from .plant import CURRENT, FORCE, discrete_plant
+from .plant import FORCE, continuous_plant, discrete_plant
 
 if TYPE_CHECKING:  # pragma: no cover
     import control
@@ -80,6 +80,10 @@ class LoopSystems:
     closed_loop : control.StateSpace
         The whole loop, inputs ``r, F_d, du``, outputs ``e, y, u``: its poles decide
         stability.
+    force_plant : control.StateSpace
+        The continuous plant from ``F_d`` (N) to the sensed position (m), no delay.
+    measurement_delay : float
+        Age of the sample the controller reads (s).
     """
 
     loop_gain: Any
@@ -88,6 +92,8 @@ class LoopSystems:
     process_sensitivity: Any
     reference_to_error: Any
     closed_loop: Any
+    force_plant: Any = None
+    measurement_delay: float = 0.0
 
 
 def loop_systems(
@@ -167,6 +173,8 @@ def loop_systems(
         process_sensitivity=closed[1, 1],
         reference_to_error=closed[0, 0],
         closed_loop=closed,
+        force_plant=continuous_plant(stage, friction_stiffness)[0, 1],
+        measurement_delay=stage.measurement_delay / stage.sensor_rate,
     )
 
 
@@ -228,12 +236,14 @@ class LoopAnalysis:
         Lowest gain crossover ``|L| = 1`` (Hz).
     gain_margin_db : float
         Upper gain margin (dB): the smallest gain factor above 1 at a phase crossover
-        that destabilises the loop (``inf`` if none).
+        that destabilises the loop (``inf`` if none). Margins are 0 for a loop that is
+        unstable already (``stable`` False).
     lower_gain_margin_db : float
         Lower gain margin (dB, <= 0): the largest gain factor below 1 that does
         (``-inf`` if none; a PID on a mass plant has one at low frequency).
     phase_margin_deg : float
-        Smallest phase margin over the gain crossovers (degrees).
+        Smallest phase margin over the gain crossovers (degrees): the angle between
+        ``L`` and -1 there, in [0, 180].
     disk_margin : float
         Balanced (skew 0) disk margin ``alpha`` of ``control.disk_margins``.
     disk_gain_margin_db, disk_phase_margin_deg : float
@@ -302,6 +312,53 @@ class LoopAnalysis:
             raise ValueError(f"name must be one of {', '.join(names)}, got {name!r}")
         f = np.atleast_1d(np.asarray(frequency_hz, dtype=np.float64))
         return _response(getattr(self.systems, name), f, self.systems.loop_gain.dt)
+
+    def force_sensitivity(self, frequency_hz: np.ndarray | float, hold: float = 0.0) -> np.ndarray:
+        """Position response (m/N) at the control instants to a sinusoidal force on the
+        driven body that is continuous (``hold = 0``) or held over steps of ``hold``
+        seconds: ``P_h(e^{j w h}) e^{-j w D} S(e^{j w T})``.
+
+        ``P_h`` is the force channel sampled with a hold of ``hold`` (``control.c2d``;
+        the continuous ``P(j w)`` for 0), ``D`` the measurement delay. The loop acts on
+        the samples, so the response of the samples is the open-loop one times ``S``
+        (exact at the fundamental; Franklin, Powell & Workman 1998, ch. 4). With
+        ``hold = T`` this is :attr:`process_sensitivity` (a force injected at the DAC).
+
+        Parameters
+        ----------
+        frequency_hz : float or array_like
+            Frequencies (Hz), below the Nyquist rate of the control period.
+        hold : float
+            Hold time of the force (s), >= 0: 0, or a divisor of the control period that
+            also divides the measurement delay (the response of a held force between its
+            hold instants is no shifted copy of the response at them).
+
+        Returns
+        -------
+        numpy.ndarray
+            Complex responses (m/N).
+        """
+        import control as ct
+
+        f = np.atleast_1d(np.asarray(frequency_hz, dtype=np.float64))
+        h = check.nonnegative("hold", hold, "s")
+        plant = self.systems.force_plant
+        T = self.systems.loop_gain.dt
+        D = self.systems.measurement_delay
+        if h > 0.0:
+            for name, span in (("control period", T), ("measurement delay", D)):
+                q = span / h
+                if abs(q - round(q)) > 1e-9 * max(q, 1.0):
+                    raise ValueError(
+                        f"hold must divide the {name} ({span:g} s) or be 0, got {hold!r}"
+                    )
+        w = 2 * np.pi * f
+        if h == 0.0:
+            p = np.asarray(plant(1j * w))
+        else:
+            p = np.asarray(ct.c2d(plant, h, method="zoh")(np.exp(1j * w * h)))
+        delay = np.exp(-1j * w * D)
+        return np.reshape(p, f.shape) * delay * self.response("sensitivity", f)
 
     def metrics(self) -> dict[str, Any]:
         """The scalar figures of merit (JSON-ready; ``inf`` and NaN as None).
@@ -423,10 +480,17 @@ def analyze_loop(
     wgc = np.atleast_1d(np.asarray(wgc, dtype=float))
     upper = gm[gm > 1.0]
     lower = gm[(gm < 1.0) & (gm > 0.0)]
+    # the angle between L and -1 at each crossover, whichever way round (a mode's
+    # crossing 325 degrees behind is 35 degrees from -1... the other way: 145)
+    pm = np.abs((pm + 180.0) % 360.0 - 180.0)
     dm, dgm, dpm = ct.disk_margins(systems.loop_gain, w, skew=0.0)
     peak_s, peak_s_hz = _peak(systems.sensitivity, f, T)
     peak_t, _ = _peak(systems.complementary, f, T)
     stable, radius = _stability(systems.closed_loop)
+    if not stable:
+        # margins measure the distance to instability of a stable loop: none here
+        upper, lower, pm = np.ones(1), np.zeros(0), np.zeros(1)
+        dm, dgm, dpm = 0.0, 0.0, 0.0
     if label is None:
         label = "pid" if compensator is None else f"pid+{compensator.kind}"
     return LoopAnalysis(

@@ -41,16 +41,6 @@ CURRENT, FORCE = "u", "F_d"
 MEASURED = "y"
 
 
-def stage_mode(stage: Stage):
-    """The stage's flexible mode, or None for a rigid stage."""
-    return getattr(stage, "mode", None)
-
-
-def stage_command_delay(stage: Stage) -> int:
-    """The stage's command delay in control periods (0 where the field does not exist)."""
-    return int(getattr(stage, "command_delay", 0))
-
-
 def presliding_stiffness(friction: FrictionModel) -> float:
     """Small-signal stiffness of the friction at rest (N/m): the slope of its pre-sliding
     force at zero displacement, 0 for a model without pre-sliding (Coulomb, Stribeck).
@@ -101,13 +91,15 @@ def continuous_plant(stage: Stage, friction_stiffness: float = 0.0) -> control.S
 
     kf = check.nonnegative("friction_stiffness", friction_stiffness, "N/m")
     ka = stage.force_constant
-    mode = stage_mode(stage)
+    mode = stage.mode
     if mode is None:
         m = stage.mass
         A = np.array([[0.0, 1.0], [-kf / m, 0.0]])
         B = np.array([[0.0, 0.0], [ka / m, 1.0 / m]])
         C = np.array([[1.0, 0.0]])
     else:
+        # from the physics of the module docstring (FlexibleMode's own matrices are the
+        # kernel's; tests compare the two)
         m2 = mode.mass_ratio * stage.mass
         m1 = stage.mass - m2
         mu = m1 * m2 / stage.mass
@@ -183,7 +175,7 @@ def discrete_plant(stage: Stage, friction_stiffness: float = 0.0) -> control.Sta
         sampled.A, sampled.B, sampled.C, sampled.D, T, inputs=["u_plant", FORCE], outputs=["x_s"]
     )
     out = delay_line(n, T, "x_s", MEASURED)
-    command = delay_line(stage_command_delay(stage), T, CURRENT, "u_plant")
+    command = delay_line(stage.command_delay, T, CURRENT, "u_plant")
     return ct.interconnect(
         [command, sampled, out],
         inplist=[CURRENT, FORCE],

@@ -16,6 +16,11 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..stage import Stage
 
 
+#: the loop gain over a structural mode's resonance stays at most 1 / this (6 dB): then
+#: |S| <= 2 there whatever the mode's phase (:meth:`PID.for_stage`)
+MODE_GAIN_MARGIN = 2.0
+
+
 @dataclass(frozen=True)
 class PID:
     """PID on the position error ``e = x_ref - x_meas``, output the motor current (A).
@@ -152,6 +157,20 @@ class PID:
         the disturbance the observer is for); the crossover is the "well tuned for the
         sliding regime" PID of the founding paper.
 
+        **A stage with a structural mode** (``stage.mode``, non-collocated: the motor
+        drives body 1, the interferometer sees body 2) adds the mode rule: the mode is
+        gain-stabilised, i.e. the loop gain of the tuned PID on the two-mass plant,
+        ``|C(j w) k_A X2/F(j w)|`` with ``X2/F`` from :meth:`Stage.force_to_position`,
+        stays at most ``1 / MODE_GAIN_MARGIN = 1/2`` (6 dB) over the resonance band
+        ``w_m (1 +- 4 zeta)``. Then ``|S| = 1 / |1 + L| <= 2`` there whatever the phase
+        the mode brings (which past ``w_m`` is 180 degrees behind the mass line). A
+        crossover the rule refuses raises a ValueError naming the mode and the highest
+        crossover it allows (:meth:`max_bandwidth_hz`). With a damping ratio ``zeta``
+        the resonance lifts the mass line by about ``1 / (2 zeta)``, so the crossover ends
+        well below the mode: about 0.09 f_m for 2 % damping and 20 % of the mass
+        (docs/analysis.md has the margins of the designed loops, checked with
+        :mod:`nanostage.analysis`).
+
         Parameters
         ----------
         stage : Stage
@@ -193,6 +212,15 @@ class PID:
         )
         pm = check.in_range("phase_margin_deg", phase_margin_deg, 20.0, 75.0)
         beta = check.in_range("integral_ratio", integral_ratio, 2.0, 100.0)
+        if _reachable(stage, fc, pm, beta) and not _mode_ok(stage, fc, pm, beta):
+            high = cls.max_bandwidth_hz(stage, pm, beta)
+            mode = stage.mode
+            raise ValueError(
+                f"bandwidth_hz must be <= {high:.4g} Hz on this stage: its structural mode "
+                f"at {mode.frequency:g} Hz (damping {mode.damping:g}, mass ratio "
+                f"{mode.mass_ratio:g}) must stay gain-stabilised, loop gain <= "
+                f"1/{MODE_GAIN_MARGIN:g} over the resonance; got {bandwidth_hz!r}"
+            )
         if not _reachable(stage, fc, pm, beta):
             high = cls.max_bandwidth_hz(stage, pm, beta)
             raise ValueError(
@@ -224,8 +252,10 @@ class PID:
 
         The rule needs the phase ``phase_margin_deg + w_c tau_d`` from the controller at
         the crossover, with the derivative filter below 0.45 times the control rate; the
-        phase it can give falls as ``w_c`` rises, so the limit is found by bisection
-        (to 1e-12 relative), capped at a tenth of the control rate.
+        phase it can give falls as ``w_c`` rises. On a stage with a structural mode the
+        loop gain over the resonance must also stay below ``1 / MODE_GAIN_MARGIN`` (see
+        :meth:`for_stage`), which it does less as ``w_c`` rises. The limit is found by
+        bisection (to 1e-12 relative), capped at a tenth of the control rate.
 
         Parameters
         ----------
@@ -250,12 +280,16 @@ class PID:
         """
         pm, beta = _check_design(stage, phase_margin_deg, integral_ratio)
         top = stage.control_rate / 10
-        if _reachable(stage, top, pm, beta):
+
+        def ok(fc: float) -> bool:
+            return _reachable(stage, fc, pm, beta) and _mode_ok(stage, fc, pm, beta)
+
+        if ok(top):
             return top
         lo, hi = 0.0, top
         while hi - lo > 1e-12 * hi:
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if _reachable(stage, mid, pm, beta) else (lo, mid)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         return lo
 
     @classmethod
@@ -349,6 +383,22 @@ def _gains(stage, fc: float, pm_deg: float, beta: float) -> tuple[float, float, 
     # |L(j w_c)| = 1: kp k_A |c| / (m w_c^2) = 1
     kp = stage.mass * wc**2 / (stage.force_constant * abs(_shape(wc, a, beta)))
     return kp, kp * wc / beta, kp * a / wc, a * fc
+
+
+def _mode_ok(stage, fc: float, pm_deg: float, beta: float) -> bool:
+    """Whether the rule's PID at ``fc`` keeps the stage's mode gain-stabilised: loop gain
+    ``|C k_A X2/F|`` at most ``1 / MODE_GAIN_MARGIN`` over ``w_m (1 +- 4 zeta)``."""
+    mode = getattr(stage, "mode", None)
+    if mode is None:
+        return True
+    kp, ki, kd, cutoff = _gains(stage, fc, pm_deg, beta)
+    pid = PID(kp=kp, ki=ki, kd=kd, derivative_cutoff_hz=cutoff)
+    band = mode.frequency * (1.0 + 4.0 * mode.damping * np.linspace(-1.0, 1.0, 161))
+    num, den = stage.force_to_position()
+    s = 2j * np.pi * band
+    gain = np.abs(pid.frequency_response(band) * stage.force_constant * np.polyval(num, s))
+    gain /= np.abs(np.polyval(den, s))
+    return bool(np.max(gain) <= 1.0 / MODE_GAIN_MARGIN)
 
 
 def _representable(kp: float, ki: float, kd: float, cutoff: float) -> bool:

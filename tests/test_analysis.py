@@ -1,0 +1,282 @@
+"""The linear loop analysis (nanostage.analysis): its parts against the compiled kernels and
+closed forms, its margins against the closed loop's poles, and its responses against the
+simulated loop (nanostage.sim.simulate)."""
+
+from __future__ import annotations
+
+import math
+
+import control as ct
+import numpy as np
+import pytest
+
+from nanostage import KalmanFrictionObserver, Stage, simulate
+from nanostage.analysis import (
+    analyze,
+    analyze_loop,
+    continuous_plant,
+    discrete_plant,
+    kalman_gain,
+    loop_systems,
+    pid_system,
+)
+from nanostage.control import PID, _kernels, pid_init
+from nanostage.friction import Coulomb
+from nanostage.mode import FlexibleMode
+from nanostage.trajectory import Trajectory
+
+T_DEFAULT = Stage.default().control_period
+
+
+@pytest.fixture(scope="module")
+def stage():
+    return Stage.default()
+
+
+@pytest.fixture(scope="module")
+def pid(stage):
+    return PID.for_stage(stage, 80.0)
+
+
+# -- parts --------------------------------------------------------------------------------
+def test_pid_system_is_the_compiled_step(pid):
+    """Impulse response of pid_system against the kernel's pid_step (the loop's PID)."""
+    T = T_DEFAULT
+    n = 40
+    p, s = pid.pack(T), pid_init()
+    kernel = np.array(
+        [_kernels.pid_step(p, s, 1.0 if k == 0 else 0.0, 0.0, 1e30) for k in range(n)]
+    )
+    pulse = np.zeros(n)
+    pulse[0] = 1.0
+    h = ct.forced_response(pid_system(pid, T), T=np.arange(n) * T, U=pulse).outputs
+    np.testing.assert_allclose(np.ravel(h), kernel, rtol=1e-9, atol=1e-9 * abs(kernel).max())
+
+
+def test_mode_plant_is_the_stage_transfer_function_and_its_poles_the_closed_form():
+    """continuous_plant (built from the physics here) against Stage.force_to_position
+    (the plant helper's X2/F), and its poles against s = -zeta w +- j w sqrt(1 - zeta^2)."""
+    mode = FlexibleMode(frequency=250.0, damping=0.02, mass_ratio=0.2)
+    stage = Stage.default().replace(mode=mode)
+    P = continuous_plant(stage)[0, 1]
+    num, den = stage.force_to_position()
+    f = np.logspace(0, 3.3, 50)
+    s = 2j * np.pi * f
+    np.testing.assert_allclose(np.ravel(P(s)), np.polyval(num, s) / np.polyval(den, s), rtol=1e-9)
+    w = 2 * np.pi * 250.0
+    flexible = [p for p in ct.poles(P) if abs(p) > 1.0]
+    expected = -0.02 * w + 1j * w * math.sqrt(1 - 0.02**2)
+    assert min(abs(p - expected) for p in flexible) < 1e-9 * w
+
+
+def test_discrete_plant_is_the_zoh_of_the_continuous_one_with_the_loop_delays():
+    """ZOH step invariance (scipy.signal.cont2discrete's property): a unit current step
+    held from k = 0 gives the continuous step response, k_A t^2 / (2 m), at the instants
+    the loop samples, kT - D, after the command delay."""
+    stage = Stage.default().replace(measurement_delay=3, command_delay=2)
+    P = discrete_plant(stage)[0, 0]
+    T = stage.control_period
+    n = 12
+    _, y = ct.step_response(P, T=np.arange(n) * T)
+    D = 3 / stage.sensor_rate
+    t = np.arange(n) * T - D - 2 * T
+    ka, m = stage.force_constant, stage.mass
+    yc = np.where(t > 0, ka * t**2 / (2 * m), 0.0)
+    np.testing.assert_allclose(np.ravel(y), yc, rtol=1e-9, atol=1e-20)
+
+
+def test_kalman_gain_solves_the_dare_with_scipy(stage):
+    """The stationary gain (the observer's doubling) against scipy.linalg.solve_discrete_are
+    in coordinates scaled by the stationary standard deviations."""
+    from scipy.linalg import solve_discrete_are
+
+    from nanostage.compensators.kalman_model import stationary_prior
+
+    obs = KalmanFrictionObserver.paper(stage)
+    for factor in (1.0, 401.0):
+        K = kalman_gain(obs, obs.R * factor)
+        Fs, _, Qs, _, d = obs.packed()
+        Rs = obs.R * factor / d[0] ** 2
+        # scale by sqrt(diag P) of a first solution, as steady_state_gain does
+        H = np.array([[1.0], [0.0], [0.0], [0.0]])
+        P0 = stationary_prior(Fs, Qs, Rs, 1e-12)
+        sc = np.sqrt(np.diag(P0))
+        P = solve_discrete_are(
+            (Fs * sc[None, :] / sc[:, None]).T,
+            H,
+            Qs / np.outer(sc, sc),
+            np.array([[Rs / sc[0] ** 2]]),
+        )
+        P = P * np.outer(sc, sc)
+        K_dare = P[:, 0] / (P[0, 0] + Rs) * d / d[0]
+        np.testing.assert_allclose(K[:3], K_dare[:3], rtol=1e-6)
+
+
+# -- margins against poles ----------------------------------------------------------------
+def test_default_pid_meets_its_design_rule(stage, pid):
+    """PID.for_stage designs 80 Hz and 45 degrees on a continuous model (delay + T/2 for
+    the ZOH); the sampled loop is within 1 Hz and 1 degree of it."""
+    loop = analyze_loop(stage, pid)
+    assert loop.stable
+    assert loop.crossover_hz == pytest.approx(80.0, abs=1.0)
+    assert loop.phase_margin_deg == pytest.approx(45.0, abs=1.0)
+    # |S| >= 1 / (2 sin(PM / 2)) near the crossover (Skogestad & Postlethwaite, eq. 2.42)
+    assert loop.peak_sensitivity >= 1 / (2 * math.sin(math.radians(loop.phase_margin_deg) / 2))
+    # the disk lies inside the classical margins (Seiler, Packard & Gahinet 2020)
+    assert loop.disk_phase_margin_deg <= loop.phase_margin_deg + 1e-6
+    assert loop.disk_gain_margin_db <= loop.gain_margin_db + 1e-6
+
+
+@pytest.mark.parametrize("observer", [False, True])
+def test_gain_margin_puts_a_closed_loop_pole_on_the_unit_circle(stage, pid, observer):
+    """control.stability_margins' upper gain margin against the poles: the PID scaled by it
+    is marginally stable (pole radius 1), 2 % less stable, 2 % more unstable."""
+    comp = KalmanFrictionObserver.paper(stage) if observer else None
+    loop = analyze_loop(stage, pid, comp)
+    g = 10 ** (loop.gain_margin_db / 20)
+
+    def radius(factor):
+        scaled = PID(
+            kp=pid.kp * factor,
+            ki=pid.ki * factor,
+            kd=pid.kd * factor,
+            derivative_cutoff_hz=pid.derivative_cutoff_hz,
+        )
+        poles = ct.poles(loop_systems(stage, scaled, comp).closed_loop)
+        return max(abs(p) for p in poles if abs(p - 1) > 1e-6)
+
+    assert radius(0.98 * g) < 1.0 < radius(1.02 * g)
+
+
+def test_closed_loop_poles_match_the_hand_built_sliding_map(stage, pid):
+    """The interconnection's poles against studies.constant_r.sliding_loop_poles, the loop
+    written out by hand as a one-period state map (friction slope 0)."""
+    from nanostage.studies.constant_r.sliding_stability import sliding_loop_poles
+
+    obs = KalmanFrictionObserver.paper(stage)
+    for comp in (None, obs):
+        ours = np.asarray(ct.poles(loop_systems(stage, pid, comp).closed_loop))
+        theirs = sliding_loop_poles(stage, pid, comp)
+        # the hand-built map carries extra states (delay line, e_prev) with poles at 0
+        for p in ours[np.abs(ours) > 1e-6]:
+            assert np.min(np.abs(theirs - p)) < 1e-6
+
+
+def test_default_80hz_pid_on_stages_with_a_mode():
+    """The issue's finding (issue 10): the 80 Hz PID is unstable with a 20 % mass mode at
+    150 and 250 Hz and barely stable at 400 Hz (peak |S| above 2)."""
+    pid = PID.for_stage(Stage.default(), 80.0)
+    verdict = {}
+    for f in (150.0, 250.0, 400.0):
+        stage = Stage.default().replace(mode=FlexibleMode(f, 0.02, 0.2))
+        loop = analyze_loop(stage, pid)
+        verdict[f] = (loop.stable, loop.peak_sensitivity)
+    assert not verdict[150.0][0] and not verdict[250.0][0]
+    assert verdict[400.0][0] and verdict[400.0][1] > 2.0
+
+
+def test_results_are_named_and_json_ready(stage, pid):
+    import json
+
+    result = analyze(stage, pid, KalmanFrictionObserver.paper(stage, adaptive=True))
+    assert result.labels[0] == "pid" and len(result.labels) == 4
+    data = json.loads(json.dumps(result.to_dict(), allow_nan=False))
+    for metrics in data["loops"].values():
+        assert list(metrics)[:6] == list(data["metrics"])
+    # a higher R at speed lowers the observer's bandwidth (the paper's adaptive law)
+    bw = [result[label].observer_bandwidth_hz for label in result.labels[1:]]
+    assert bw[0] > bw[1] > bw[2]
+
+
+# -- against the simulated loop -----------------------------------------------------------
+def _quiet(stage: Stage, **changes) -> Stage:
+    """No friction (Coulomb 1e-300 N: the static kernel with nothing to stick on), no noise,
+    no quantisation; 10 substeps, so that the kernel's semi-implicit Euler step (its
+    position leads the exact ZOH by half a substep, 0.06 degrees at 80 Hz here) is small."""
+    return stage.replace(
+        friction=Coulomb(coulomb_force=1e-300),
+        sensor_noise=0.0,
+        sensor_resolution=0.0,
+        force_noise=0.0,
+        dac_bits=0,
+        substeps=10,
+        **changes,
+    )
+
+
+def _trajectory(fn, duration: float, rate: float) -> Trajectory:
+    n = round(duration * rate) + 1
+    t = np.arange(n) / rate
+
+    def evaluate(tt):
+        x, v = fn(tt)
+        zero = np.zeros_like(tt)
+        return x, v, zero, zero
+
+    x, v, a, j = evaluate(t)
+    return Trajectory(t, x, v, a, j, duration, rate, evaluator=evaluate)
+
+
+def _phasor(t: np.ndarray, signal: np.ndarray, f: float) -> complex:
+    """Complex amplitude at f by least squares on [1, t, cos, sin] (the offset and the
+    slope take up what is left of a transient)."""
+    w = 2 * np.pi * f
+    M = np.column_stack([np.ones_like(t), t - t[0], np.cos(w * t), np.sin(w * t)])
+    c = np.linalg.lstsq(M, signal, rcond=None)[0]
+    return complex(c[2], -c[3])
+
+
+FREQUENCIES_HZ = (10.0, 30.0, 80.0, 120.0, 250.0, 600.0)
+SETTLE_S = 0.3
+
+
+def _db_deg(ratio: complex) -> tuple[float, float]:
+    return 20 * math.log10(abs(ratio)), math.degrees(math.atan2(ratio.imag, ratio.real))
+
+
+@pytest.mark.parametrize("observer", ["none", "kalman"])
+def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(stage, pid, observer):
+    """|S| and |PS| within 0.5 dB and 3 degrees at 6 frequencies, from the compiled loop.
+
+    PS: the plant's position-dependent force ripple ``A sin(2 pi x / p)`` at constant
+    speed ``v`` is a sinusoidal force at ``v / p`` on the driven body (the coupling through
+    the ripple's own slope is second order in A). The measured position over the force,
+    both from the trace, is ``P_dt(e^{j w dt}) e^{-j w D} S`` (the force held over each
+    substep ``dt``: LoopAnalysis.force_sensitivity) with ``P_dt`` python-control's ZOH of
+    the open-loop force channel: the measured over the predicted ratio is the measured
+    over the analysed S as well.
+    S as E/R: the reference to error of a small sine, equal to S for the PID alone; with
+    the observer E/R is its own closed-loop map (reference_to_error), checked the same way.
+    """
+    plant = _quiet(stage)
+    comp = None if observer == "none" else KalmanFrictionObserver.paper(plant)
+    loop = analyze_loop(plant, pid, comp)
+    rate = plant.control_rate
+    dt = 1.0 / (plant.sensor_rate * plant.substeps)
+    v, A = 1e-3, 1e-2
+    for f in FREQUENCIES_HZ:
+        duration = SETTLE_S + max(0.1, 3.0 / f)
+        ripple = plant.replace(ripple_amplitude=A, ripple_period=v / f)
+        run = simulate(ripple, _trajectory(lambda t: (v * t, v + 0 * t), duration, rate), pid, comp)
+        w = run.t >= SETTLE_S
+        force = A * np.sin(2 * np.pi * run.position / (v / f))
+        ps = -_phasor(run.t[w], run.error[w], f) / _phasor(run.t[w], force[w], f)
+        expected = complex(loop.force_sensitivity(f, hold=dt)[0])
+        db, deg = _db_deg(ps / expected)
+        assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
+
+        amp = 1e-7
+        sine = _trajectory(
+            lambda t: (
+                amp * np.sin(2 * np.pi * f * t),
+                amp * 2 * np.pi * f * np.cos(2 * np.pi * f * t),
+            ),
+            duration,
+            rate,
+        )
+        run = simulate(plant, sine, pid, comp)
+        w = run.t >= SETTLE_S
+        er = _phasor(run.t[w], run.error[w], f) / _phasor(run.t[w], run.reference[w], f)
+        name = "sensitivity" if comp is None else "reference_to_error"
+        db, deg = _db_deg(er / complex(loop.response(name, f)[0]))
+        assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
