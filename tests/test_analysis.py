@@ -280,3 +280,46 @@ def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(stage, pid
         name = "sensitivity" if comp is None else "reference_to_error"
         db, deg = _db_deg(er / complex(loop.response(name, f)[0]))
         assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
+
+
+# -- command line -------------------------------------------------------------------------
+def test_analyze_writes_the_metrics_of_each_loop_and_the_figures(tmp_path, capsys):
+    import json
+
+    from nanostage.cli import main
+
+    out = tmp_path / "analysis"
+    assert main(["analyze", "--out", str(out)]) == 0
+    data = json.loads((out / "analysis.json").read_text())
+    keys = (
+        "crossover_hz",
+        "gain_margin_db",
+        "phase_margin_deg",
+        "disk_margin",
+        "peak_sensitivity",
+        "peak_complementary",
+    )
+    assert set(data["loops"]) == {"pid", "pid+kf"}
+    for loop in data["loops"].values():
+        assert all(isinstance(loop[k], float) for k in keys)
+    for stem in ("bode", "sensitivity", "nyquist", "process_sensitivity"):
+        assert (out / f"analysis_{stem}.png").stat().st_size > 1000
+    assert "pid+kf" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--speeds-mm-s", "-1"], "--speeds-mm-s"),
+        (["--bandwidth-hz", "1e6"], "--bandwidth-hz"),
+        (["--observer", "eso"], "--observer"),
+    ],
+)
+def test_analyze_refuses_bad_input_in_one_line(tmp_path, capsys, argv, needle):
+    from nanostage.cli import main
+
+    out = tmp_path / "never"
+    assert main(["analyze", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0]
+    assert not out.exists()

@@ -1,0 +1,207 @@
+"""Figures of a loop analysis (plotting only: every curve is a response the analysis
+computed; nothing is evaluated here).
+
+Bode of ``L``, ``|S|`` and ``|T|``, the Nyquist curve of ``L`` around -1, and ``|PS|`` of
+every loop in one plot, drawn with :mod:`nanostage.report.plotting` (pyplot-free figures,
+atomic PNGs).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+from ..report.plotting import new_figure, save_png
+
+
+class LoopView(Protocol):
+    """What the figures read from a :class:`~nanostage.analysis.LoopAnalysis`."""
+
+    label: str
+    frequency_hz: np.ndarray
+    loop_gain: np.ndarray
+    sensitivity: np.ndarray
+    complementary: np.ndarray
+    process_sensitivity: np.ndarray
+    crossover_hz: float
+    stable: bool
+
+
+def _db(h: np.ndarray) -> np.ndarray:
+    return 20 * np.log10(np.abs(h))
+
+
+def _name(loop: LoopView) -> str:
+    return loop.label if loop.stable else f"{loop.label} (UNSTABLE)"
+
+
+def plot_bode(loops: Sequence[LoopView]):
+    """Magnitude (dB) and phase (degrees) of the loop gain ``L`` of each loop.
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops, drawn in order.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Two stacked axes.
+    """
+    fig, axes = new_figure((7.5, 6.0), 2, 1, sharex=True)
+    mag, phase = axes[0, 0], axes[1, 0]
+    for i, loop in enumerate(loops):
+        color = f"C{i}"
+        mag.semilogx(loop.frequency_hz, _db(loop.loop_gain), color=color, label=_name(loop))
+        unwrapped = np.degrees(np.unwrap(np.angle(loop.loop_gain)))
+        phase.semilogx(loop.frequency_hz, unwrapped, color=color)
+    mag.axhline(0.0, color="0.5", lw=0.8)
+    for k in range(-3, 1):
+        phase.axhline(-180.0 + 360.0 * k, color="0.5", lw=0.8, ls=":")
+    mag.set_ylabel("|L| (dB)")
+    phase.set_ylabel("phase of L (deg)")
+    phase.set_xlabel("frequency (Hz)")
+    mag.set_title("loop gain L (broken at the plant input)")
+    mag.set_ylim(-80, 100)
+    mag.legend(fontsize=8)
+    for ax in (mag, phase):
+        ax.grid(alpha=0.3, which="both")
+    return fig
+
+
+def plot_sensitivities(loops: Sequence[LoopView]):
+    """``|S|`` and ``|T|`` (dB) of each loop, with the 6 dB line (``|S| = 2``).
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes.
+    """
+    fig, axes = new_figure((7.5, 4.5), 1, 1)
+    ax = axes[0, 0]
+    for i, loop in enumerate(loops):
+        f = loop.frequency_hz
+        ax.semilogx(f, _db(loop.sensitivity), color=f"C{i}", label=f"|S| {_name(loop)}")
+        ax.semilogx(f, _db(loop.complementary), color=f"C{i}", ls="--", label=f"|T| {loop.label}")
+    ax.axhline(20 * np.log10(2.0), color="C3", lw=0.8, ls=":", label="6 dB (|S| = 2)")
+    ax.set_ylim(-60, 20)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("magnitude (dB)")
+    ax.set_title("sensitivity S and complementary sensitivity T")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, ncol=2)
+    return fig
+
+
+def plot_nyquist(loops: Sequence[LoopView], radius: float = 3.0):
+    """The Nyquist curve ``L(e^{j w T})`` of each loop (positive and mirrored negative
+    frequencies) around the critical point -1, with the unit circle and the circle
+    ``|1 + L| = 1/2`` (outside it ``|S| < 2``).
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops.
+    radius : float
+        Half-width of the window around the origin.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes.
+    """
+    fig, axes = new_figure((6.0, 6.0), 1, 1)
+    ax = axes[0, 0]
+    phi = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(np.cos(phi), np.sin(phi), color="0.6", lw=0.8, label="|L| = 1")
+    ax.plot(-1 + 0.5 * np.cos(phi), 0.5 * np.sin(phi), color="C3", lw=0.8, ls=":", label="|S| = 2")
+    for i, loop in enumerate(loops):
+        L = loop.loop_gain
+        ax.plot(L.real, L.imag, color=f"C{i}", label=_name(loop))
+        ax.plot(L.real, -L.imag, color=f"C{i}", ls="--", lw=0.8)
+    ax.plot([-1], [0], "k+", ms=10)
+    ax.set_xlim(-radius, radius)
+    ax.set_ylim(-radius, radius)
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re L")
+    ax.set_ylabel("Im L")
+    ax.set_title("Nyquist of L (dashed: negative frequencies)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    return fig
+
+
+def plot_process_sensitivity(loops: Sequence[LoopView]):
+    """``|PS|``, force disturbance at the driven body to measured position (m/N), of every
+    loop in one plot: what the friction observer buys against friction.
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops (the PID alone and with the observer).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One axes.
+    """
+    fig, axes = new_figure((7.5, 4.5), 1, 1)
+    ax = axes[0, 0]
+    for i, loop in enumerate(loops):
+        ax.loglog(
+            loop.frequency_hz, np.abs(loop.process_sensitivity), color=f"C{i}", label=_name(loop)
+        )
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("|PS| (m/N)")
+    ax.set_title("process sensitivity: force disturbance to measured position")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return fig
+
+
+#: the figures :func:`save_figures` writes: file stem, function, caption
+FIGURES = (
+    ("bode", plot_bode, "Bode diagram of the loop gain L, broken at the plant input."),
+    (
+        "sensitivity",
+        plot_sensitivities,
+        "|S| (solid) and |T| (dashed) of each loop; dotted: 6 dB, the bound tune keeps.",
+    ),
+    ("nyquist", plot_nyquist, "Nyquist curve of L around -1; outside the dotted circle |S| < 2."),
+    (
+        "process_sensitivity",
+        plot_process_sensitivity,
+        "|PS|: a force at the driven body (friction, ripple) to the measured position, with "
+        "and without the observer.",
+    ),
+)
+
+
+def save_figures(loops: Sequence[LoopView], out: Path) -> list[tuple[str, Path, str]]:
+    """Write every figure of :data:`FIGURES` as ``out/analysis_<stem>.png``.
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops.
+    out : pathlib.Path
+        Existing folder.
+
+    Returns
+    -------
+    list of tuple
+        ``(stem, path, caption)`` per figure.
+    """
+    written = []
+    for stem, plot, caption in FIGURES:
+        path = save_png(plot(loops), Path(out) / f"analysis_{stem}.png")
+        written.append((stem, path, caption))
+    return written
