@@ -608,3 +608,34 @@ def test_bad_tuning_arguments_raise_naming_the_field(stage, kwargs, field):
 def test_for_stage_refuses_a_non_stage():
     with pytest.raises(ValueError, match="stage"):
         PID.for_stage({"mass": 10.0}, 80.0)
+
+
+# -- the mode rule (issue 10), checked with the loop analysis on python-control -----------
+@pytest.mark.parametrize("mode_hz", [150.0, 250.0, 400.0])
+def test_design_on_a_stage_with_a_mode_keeps_the_mode_gain_stabilised(mode_hz):
+    """PID.for_stage's mode rule (loop gain <= 1/2 over the resonance, see its docstring)
+    at its highest crossover: the sampled loop (nanostage.analysis, python-control) is
+    stable with peak |S| <= 2 and crosses over well below the mode."""
+    from nanostage.analysis import analyze_loop
+    from nanostage.mode import FlexibleMode
+
+    stage = Stage.default().replace(mode=FlexibleMode(mode_hz, damping=0.02, mass_ratio=0.2))
+    high = PID.max_bandwidth_hz(stage)
+    assert high < mode_hz / 5
+    loop = analyze_loop(stage, PID.for_stage(stage, high))
+    assert loop.stable
+    assert loop.peak_sensitivity <= 2.0
+    assert loop.crossover_hz == pytest.approx(high, rel=0.05)
+
+
+def test_unreachable_bandwidth_on_a_stage_with_a_mode_names_the_mode():
+    from nanostage.mode import FlexibleMode
+
+    stage = Stage.default().replace(mode=FlexibleMode(250.0))
+    high = PID.max_bandwidth_hz(stage)
+    with pytest.raises(ValueError, match=r"structural mode at 250 Hz") as info:
+        PID.for_stage(stage, 80.0)
+    assert f"{high:.4g} Hz" in str(info.value)
+    PID.for_stage(stage, 0.999 * high)  # just below: tuned
+    # the rigid stage is untouched by the rule
+    assert PID.max_bandwidth_hz(Stage.default()) == pytest.approx(535.8, abs=0.05)

@@ -94,3 +94,37 @@ def test_parameters_on_the_edge_of_the_search_box_are_reported():
     edge = _decode(np.array([Q_DECADES, 0.0, -Q_DECADES, 1.0, -2.0, 0.5]), start, True)
     assert _at_bounds(edge, start) == ["Q_x", "Q_F", "reference_velocity", "exponent"]
     assert _at_bounds(start, start) == []
+
+
+def test_search_on_a_stage_with_a_mode_stays_inside_the_analysis_bounds(monkeypatch):
+    """tune bounded by the loop analysis (studies/tune/bounds.py): on a stage with a 250 Hz
+    mode the PID is kept at 22 Hz, and the paper's observer beside it has peak |S| 2.3
+    (nanostage.analysis); the start is moved inside the bounds, a rejected candidate is
+    never simulated, and the search ends on an admissible candidate inside its box. One
+    sine per candidate keeps the run short (the search logic is the same for 12)."""
+    from nanostage import PID, Stage
+    from nanostage.mode import FlexibleMode
+    from nanostage.studies.tune import bounds, search
+
+    stage = Stage.default().replace(mode=FlexibleMode(250.0, damping=0.02, mass_ratio=0.2))
+    bandwidth = 0.99 * PID.max_bandwidth_hz(stage)
+    assert not bounds.check_candidate(stage, bandwidth, ObserverConfig.paper()).admissible
+    monkeypatch.setattr(search, "tuning_runs", lambda sets: tuning_runs(sets)[:1])
+    calls = []
+    real = search.run_one
+
+    def counting(*args, **kwargs):
+        calls.append(args[0])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(search, "run_one", counting)
+    result = tune(stage, trajectories=("sine-grid",), budget=5, workers=1, bandwidth_hz=bandwidth)
+    admitted = [e for e in result.history if not e.rejected]
+    assert len(calls) == len(admitted)  # one run each; the rejected ones ran nothing
+    assert result.extra["start_q_f_lowered_decades"] >= 1
+    assert not result.history[0].rejected
+    assert all(e.objective > search.UNSTABLE_PENALTY for e in result.history if e.rejected)
+    verdict = bounds.check_candidate(stage, bandwidth, result.best)
+    assert verdict.admissible
+    assert verdict.peak_sensitivity <= bounds.MAX_PEAK_SENSITIVITY
+    assert result.extra["at_search_bound"] == []

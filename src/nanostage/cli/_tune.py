@@ -44,8 +44,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         print(f"{row['parameter']:<22} {row['unit']:<8} {start:>14} {tuned:>14}")
     print(
         f"wrote {args.out}/observer.toml, tune.json, convergence.png "
-        f"({len(result.history)} evaluations, {result.extra['skipped_unstable']} unstable "
-        f"skipped, {result.wall_time_s:.1f} s)"
+        f"({len(result.history)} evaluations, {result.extra['skipped_unstable']} skipped: "
+        f"unstable, or {result.extra['rejected_by_analysis']} rejected by the loop analysis; "
+        f"{result.wall_time_s:.1f} s)"
     )
     return 0
 

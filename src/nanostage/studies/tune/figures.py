@@ -44,7 +44,13 @@ def plot_convergence(result: SearchView):
     fig, ax = plt.subplots(figsize=(7, 4), constrained_layout=True)
     ax.semilogy(index[stable], values[stable], "o", ms=3, color="C0", label="candidate")
     if (~stable).any():
-        ax.semilogy(index[~stable], values[~stable], "x", color="C3", label="unstable (skipped)")
+        ax.semilogy(
+            index[~stable],
+            values[~stable],
+            "x",
+            color="C3",
+            label="unstable or outside the analysis bounds (skipped)",
+        )
     ax.semilogy(index, best, "-", color="C1", label="best so far")
     ax.set_xlabel("evaluation")
     ax.set_ylabel("geometric-mean NRMSE (%)")

@@ -12,7 +12,9 @@ linear move in the set, the velocity-scaled R law's ``reference_velocity`` (log-
 The objective is the geometric mean of the NRMSE over the runs (the mean of
 ``log10 NRMSE``): the sines' NRMSE is four orders of magnitude above the linear move's,
 and an arithmetic mean would ignore the move. An unstable candidate scores a fixed
-penalty and is recorded as skipped.
+penalty and is recorded as skipped. Before any run, each candidate's loop is analysed
+(:mod:`.bounds`): one with peak ``|S|`` above 2 or a disk margin below 0.5 on the nominal
+stage is rejected unsimulated, scored the penalty plus its violation.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from ...stage import Stage
 from ..controllers import Controller
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_one
+from .bounds import MAX_PEAK_SENSITIVITY, MIN_DISK_MARGIN, check_candidate
 
 TRAJECTORY_SETS = ("sine-grid", "linear")
 #: objective of an unstable candidate (log10 of 1000 % NRMSE)
@@ -63,7 +66,9 @@ class Evaluation:
     mean_nrmse_percent : float
         Geometric-mean NRMSE (%), ``10**objective``.
     stable : bool
-        Whether every run was stable.
+        Whether every run was stable (False for a candidate the analysis rejected).
+    rejected : str
+        Why the loop analysis rejected it, unsimulated ("" if it was admitted).
     """
 
     index: int
@@ -71,6 +76,7 @@ class Evaluation:
     objective: float
     mean_nrmse_percent: float
     stable: bool
+    rejected: str = ""
 
 
 @dataclass(frozen=True)
@@ -188,6 +194,7 @@ class TuneResult:
                     "index": e.index,
                     "mean_nrmse_percent": e.mean_nrmse_percent,
                     "stable": e.stable,
+                    "rejected_by_analysis": e.rejected or None,
                     "Q": list(e.config.Q),
                 }
                 for e in self.history
@@ -371,12 +378,30 @@ def tune(
     if adaptive:
         u0[4] = math.log10(start.r_schedule.reference_velocity)
         u0[5] = start.r_schedule.exponent
+    # a start outside the analysis bounds (the paper's observer beside a PID kept slow by
+    # a structural mode) is moved inside first: Q_F lowered decade by decade, an observer
+    # 10^(1/6) slower each, analysis only (the box stays around the start)
+    moved = 0
+    for k in range(int(Q_DECADES) + 1):
+        trial = u0.copy()
+        trial[2] -= k
+        if check_candidate(stage, bandwidth_hz, _decode(trial, start, adaptive)).admissible:
+            u0, moved = trial, k
+            break
     history: list[Evaluation] = []
 
     def objective(u: np.ndarray, pool: Executor | None) -> float:
         if len(history) >= budget:
             return history[-1].objective if history else UNSTABLE_PENALTY
         config = _decode(u, start, adaptive)
+        verdict = check_candidate(stage, bandwidth_hz, config)
+        if not verdict.admissible:
+            value = UNSTABLE_PENALTY + verdict.violation
+            ev = Evaluation(len(history), config, value, 10.0**value, False, verdict.reason)
+            history.append(ev)
+            if progress is not None:
+                progress(ev)
+            return value
         jobs = [(spec, stage, plant, bandwidth_hz, config, seed) for spec in runs]
         scores = parallel_map(_score, jobs, executor=pool, workers=1)
         stable = all(ok for _, ok in scores)
@@ -416,6 +441,12 @@ def tune(
             stage.mass, stage.force_constant, stage.control_period
         ).bandwidth_hz(),
         "skipped_unstable": sum(not e.stable for e in history),
+        "rejected_by_analysis": sum(bool(e.rejected) for e in history),
+        "start_q_f_lowered_decades": moved,
+        "analysis_bounds": {
+            "max_peak_sensitivity": MAX_PEAK_SENSITIVITY,
+            "min_disk_margin": MIN_DISK_MARGIN,
+        },
         "at_search_bound": _at_bounds(best.config, start),
     }
     result = TuneResult(
