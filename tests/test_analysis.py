@@ -267,7 +267,7 @@ def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(stage, pid
 
         amp = 1e-7
         sine = _trajectory(
-            lambda t: (
+            lambda t, f=f, amp=amp: (
                 amp * np.sin(2 * np.pi * f * t),
                 amp * 2 * np.pi * f * np.cos(2 * np.pi * f * t),
             ),

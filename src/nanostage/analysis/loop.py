@@ -40,8 +40,6 @@ from .controllers import (
 from .plant import FORCE, continuous_plant, discrete_plant
 
 if TYPE_CHECKING:  # pragma: no cover
-    import control
-
     from ..compensators import Compensator
     from ..control import PID
     from ..stage import Stage
