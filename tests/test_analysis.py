@@ -234,8 +234,13 @@ def _db_deg(ratio: complex) -> tuple[float, float]:
     return 20 * math.log10(abs(ratio)), math.degrees(math.atan2(ratio.imag, ratio.real))
 
 
-@pytest.mark.parametrize("observer", ["none", "kalman"])
-def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(stage, pid, observer):
+@pytest.mark.parametrize(
+    ("observer", "mode_hz", "command_delay"),
+    [("none", None, 0), ("kalman", None, 0), ("kalman", 250.0, 1)],
+)
+def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(
+    stage, observer, mode_hz, command_delay
+):
     """|S| and |PS| within 0.5 dB and 3 degrees at 6 frequencies, from the compiled loop.
 
     PS: the plant's position-dependent force ripple ``A sin(2 pi x / p)`` at constant
@@ -247,8 +252,14 @@ def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(stage, pid
     over the analysed S as well.
     S as E/R: the reference to error of a small sine, equal to S for the PID alone; with
     the observer E/R is its own closed-loop map (reference_to_error), checked the same way.
+    The third case has a 250 Hz mode (the kernel's exact two-body ZOH) and one period of
+    command delay.
     """
-    plant = _quiet(stage)
+    mode = None if mode_hz is None else FlexibleMode(mode_hz, damping=0.02, mass_ratio=0.2)
+    plant = _quiet(stage, mode=mode, command_delay=command_delay)
+    # on the stage with a mode, the PID its mode rule allows (22 Hz): the loop the
+    # analysis calls stable
+    pid = PID.for_stage(plant, min(80.0, 0.99 * PID.max_bandwidth_hz(plant)))
     comp = None if observer == "none" else KalmanFrictionObserver.paper(plant)
     loop = analyze_loop(plant, pid, comp)
     rate = plant.control_rate
@@ -323,3 +334,21 @@ def test_analyze_refuses_bad_input_in_one_line(tmp_path, capsys, argv, needle):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0]
     assert not out.exists()
+
+
+# -- the reproduce section ----------------------------------------------------------------
+def test_loop_analysis_is_a_study_of_reproduce_with_its_section(tmp_path, stage):
+    from nanostage.studies._study import Setup
+    from nanostage.studies.loop_analysis import LoopAnalysisStudy
+    from nanostage.studies.suite import STUDIES
+
+    assert any(isinstance(study, LoopAnalysisStudy) for study in STUDIES)
+    result = LoopAnalysisStudy().run(Setup(stage=stage))
+    summary = result.summary()["loop_analysis"]
+    assert list(summary) == ["pid", "pid+kf", "pid+kf-adaptive @ 0.4 mm/s"]
+    # the study's PID is the 80 Hz PID.for_stage: its crossover within 1 Hz
+    assert summary["pid"]["crossover_hz"] == pytest.approx(80.0, abs=1.0)
+    section = result.save(tmp_path)
+    assert section.title == "Loop analysis" and len(section.figures) == 4
+    assert "pid+kf-adaptive @ 0.4 mm/s" in section.body
+    assert (tmp_path / "analysis.json").is_file()

@@ -49,7 +49,7 @@ if TYPE_CHECKING:  # pragma: no cover
 #: input-output map)
 STABLE_RADIUS = 1.0 - 1e-12
 #: points of the default frequency grid, log-spaced from 0.1 Hz to just below Nyquist
-GRID_POINTS = 600
+GRID_POINTS = 400
 #: metrics of :meth:`LoopAnalysis.metrics`, in the order of ``analysis.json``
 METRICS = (
     "crossover_hz",
@@ -196,7 +196,7 @@ def _peak(system, frequency_hz: np.ndarray, period: float) -> tuple[float, float
         lambda f: -abs(complex(_response(system, np.array([f]), period)[0])),
         bounds=(lo, hi),
         method="bounded",
-        options={"xatol": 1e-9 * hi},
+        options={"xatol": 1e-7 * hi},
     )
     if -res.fun > mag[i]:
         return float(-res.fun), float(res.x)

@@ -25,12 +25,14 @@ from ..stage import Stage
 from ._study import Setup, Study, StudyResult
 from .constant_r import ConstantRStudy
 from .controllers import DEFAULT_BANDWIDTH_HZ
+from .loop_analysis import LoopAnalysisStudy
 from .paper import PaperStudy
 
 #: the studies ``nanostage reproduce`` runs, in the order of the report (one line each)
 STUDIES: tuple[Study, ...] = (
     PaperStudy(),
     ConstantRStudy(),
+    LoopAnalysisStudy(),
 )
 
 TITLE = "nanostage: the founding paper's study, reproduced"

@@ -31,7 +31,7 @@ MAX_PEAK_SENSITIVITY = 2.0
 #: (Seiler, Packard & Gahinet 2020, eq. 13: [(1 - a/2)/(1 + a/2), (1 + a/2)/(1 - a/2)],
 #: 2 atan(a/2)); every loop with peak |S| <= 2 and peak |T| <= 2 has alpha >= 0.5
 MIN_DISK_MARGIN = 0.5
-#: frequency points of the candidates' analysis (the full grid's 600 are not needed
+#: frequency points of the candidates' analysis (the full grid's 400 are not needed
 #: to find a peak that is then refined)
 GRID_POINTS = 300
 
