@@ -173,9 +173,11 @@ def load_stages(args) -> tuple:
     if bandwidth is not None:
         low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
         if not low <= bandwidth <= high:
+            mode = getattr(stage, "mode", None)
+            why = "" if mode is None else f" and its structural mode at {mode.frequency:g} Hz"
             raise UsageError(
                 f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage "
-                "(phase margin 45 deg: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got "
-                f"{bandwidth:g}"
+                f"(phase margin 45 deg{why}: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), "
+                f"got {bandwidth:g}"
             )
     return stage, plant
