@@ -32,6 +32,8 @@ PUBLIC_MODULES = [
     "nanostage.studies.constant_r",
     "nanostage.studies.friction_tour",
     "nanostage.studies.tune",
+    "nanostage.analysis",
+    "nanostage.studies.loop_analysis",
 ]
 
 

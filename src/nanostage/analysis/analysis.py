@@ -25,7 +25,20 @@ DEFAULT_SPEEDS = (0.0, 2e-5, 4e-4)
 
 def loop_label(compensator: Compensator | None, speed: float | None = None) -> str:
     """The name of a loop: ``pid``, ``pid+kf``, ``pid+kf-adaptive @ 0.4 mm/s``,
-    ``pid+<kind>`` for another compensator kind."""
+    ``pid+<kind>`` for another compensator kind.
+
+    Parameters
+    ----------
+    compensator : Compensator or None
+        The loop's compensator (None: the PID alone).
+    speed : float, optional
+        Speed (m/s) a velocity-scaled R is frozen at.
+
+    Returns
+    -------
+    str
+        The label.
+    """
     if compensator is None:
         return "pid"
     if compensator.kind == "kalman":

@@ -149,9 +149,21 @@ def _kalman(compensator: KalmanFrictionObserver, speed: float = 0.0) -> control.
 
 
 def observer_bandwidth_hz(compensator: Compensator, speed: float = 0.0) -> float:
-    """The compensator's bandwidth (Hz) at ``speed``: for the Kalman observer
-    :meth:`KalmanFrictionObserver.bandwidth_hz` at the frozen ``R``; NaN for a kind that
-    defines none."""
+    """The compensator's bandwidth (Hz) at ``speed``.
+
+    Parameters
+    ----------
+    compensator : Compensator
+        The compensator.
+    speed : float
+        Speed (m/s) at which a velocity schedule is frozen.
+
+    Returns
+    -------
+    float
+        :meth:`KalmanFrictionObserver.bandwidth_hz` at the frozen ``R`` for the Kalman
+        observer, the kind's own ``bandwidth_hz()`` where it has one, NaN otherwise.
+    """
     if isinstance(compensator, KalmanFrictionObserver):
         return compensator.bandwidth_hz(compensator.R * r_factor(compensator, speed))
     value = getattr(compensator, "bandwidth_hz", None)

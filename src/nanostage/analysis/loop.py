@@ -44,10 +44,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from ..control import PID
     from ..stage import Stage
 
-#: the closed loop is called stable when every pole has |z| below this (poles within 1e-9
-#: of the unit circle are the observer's unexcited dF/dt random walk, cancelled in every
-#: input-output map)
-STABLE_RADIUS = 1.0 - 1e-12
 #: points of the default frequency grid, log-spaced from 0.1 Hz to just below Nyquist
 GRID_POINTS = 400
 #: metrics of :meth:`LoopAnalysis.metrics`, in the order of ``analysis.json``
