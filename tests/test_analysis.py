@@ -293,6 +293,33 @@ def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(
         assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
 
 
+def test_frozen_gain_of_the_velocity_scaled_observer_matches_the_loop_at_speed(stage):
+    """The frozen-gain family: at a constant 1 mm/s the velocity-scaled R is R (1 + (v /
+    v_ref)^2) = 2501 R, and the simulated loop's force response (the ripple method of the
+    test above) is that of the stationary filter at that R, within 0.5 dB and 3 degrees;
+    the constant-R loop's is 6 dB and 66 degrees away at 10 Hz."""
+    plant = _quiet(stage)
+    pid = PID.for_stage(plant, 80.0)
+    comp = KalmanFrictionObserver.paper(plant, adaptive=True)
+    v, A = 1e-3, 1e-2
+    frozen = analyze_loop(plant, pid, comp, speed=v)
+    constant = analyze_loop(plant, pid, KalmanFrictionObserver.paper(plant))
+    dt = 1.0 / (plant.sensor_rate * plant.substeps)
+    for f in (10.0, 30.0, 120.0):
+        duration = SETTLE_S + max(0.1, 3.0 / f)
+        ripple = plant.replace(ripple_amplitude=A, ripple_period=v / f)
+        ramp = _trajectory(lambda t: (v * t, v + 0 * t), duration, plant.control_rate)
+        run = simulate(ripple, ramp, pid, comp)
+        w = run.t >= SETTLE_S
+        force = A * np.sin(2 * np.pi * run.position / (v / f))
+        ps = -_phasor(run.t[w], run.error[w], f) / _phasor(run.t[w], force[w], f)
+        db, deg = _db_deg(ps / complex(frozen.force_sensitivity(f, hold=dt)[0]))
+        assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
+        if f == 10.0:
+            db, deg = _db_deg(ps / complex(constant.force_sensitivity(f, hold=dt)[0]))
+            assert abs(db) > 3.0 and abs(deg) > 30.0
+
+
 # -- command line -------------------------------------------------------------------------
 def test_analyze_writes_the_metrics_of_each_loop_and_the_figures(tmp_path, capsys):
     import json
