@@ -57,6 +57,9 @@ def plot_bode(loops: Sequence[LoopView]):
         color = f"C{i}"
         mag.semilogx(loop.frequency_hz, _db(loop.loop_gain), color=color, label=_name(loop))
         unwrapped = np.degrees(np.unwrap(np.angle(loop.loop_gain)))
+        # the branch where the low-frequency phase is in [-360, 0): a PID on a mass line
+        # starts at -270 degrees, not +90
+        unwrapped -= 360.0 * np.ceil(unwrapped[0] / 360.0)
         phase.semilogx(loop.frequency_hz, unwrapped, color=color)
     mag.axhline(0.0, color="0.5", lw=0.8)
     for k in range(-3, 1):
