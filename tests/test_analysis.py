@@ -69,6 +69,24 @@ def test_mode_plant_is_the_stage_transfer_function_and_its_poles_the_closed_form
     assert min(abs(p - expected) for p in flexible) < 1e-9 * w
 
 
+def test_mode_plant_sampled_by_python_control_is_the_kernels_zoh_table():
+    """control.c2d of continuous_plant, in the kernel's coordinates (x1, v1, d = x1 - x2,
+    d'), against FlexibleMode.zoh (the kernel's table, scipy expm): the rows of the x1
+    increment, v1, d, d' against v1, d, d' and the force on body 1."""
+    mode = FlexibleMode(frequency=300.0, damping=0.05, mass_ratio=0.3)
+    stage = Stage.default().replace(mode=mode)
+    dt = 1.0 / stage.sensor_rate
+    P = continuous_plant(stage)
+    M = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [1, 0, -1, 0], [0, 1, 0, -1]], dtype=float)
+    # z = M x with x = (x1, v1, x2, v2); the force input is the plant's second
+    A = M @ P.A @ np.linalg.inv(M)
+    b = M @ P.B[:, 1:2]
+    d = ct.c2d(ct.ss(A, b, np.eye(4), np.zeros((4, 1))), dt, method="zoh")
+    free, _ = mode.zoh(stage.mass, dt)
+    np.testing.assert_allclose(free[:, :3], d.A[:, 1:4], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(free[:, 3], d.B[:, 0], rtol=1e-9, atol=1e-18)
+
+
 def test_discrete_plant_is_the_zoh_of_the_continuous_one_with_the_loop_delays():
     """ZOH step invariance (scipy.signal.cont2discrete's property): a unit current step
     held from k = 0 gives the continuous step response, k_A t^2 / (2 m), at the instants
