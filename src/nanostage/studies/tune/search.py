@@ -88,7 +88,8 @@ class TuneResult:
     best : ObserverConfig
         The best stable candidate.
     start : ObserverConfig
-        Where the search started (the paper's tuning by default).
+        Where the search started (the paper's tuning by default, with ``Q_F`` lowered
+        where the loop analysis rejected it: ``extra["start_q_f_lowered_decades"]``).
     history : list of Evaluation
         Every evaluation in order.
     trajectories : tuple of str
@@ -338,7 +339,8 @@ def tune(
         Noise seed of the simulations (the search itself is deterministic).
     start : ObserverConfig, optional
         Starting point; the paper's tuning (with the velocity-scaled R when the linear
-        move is in the set) if omitted.
+        move is in the set) if omitted. The search box lies around it; a start the loop
+        analysis rejects is moved inside first (``Q_F`` lowered by whole decades).
     bandwidth_hz : float
         PID crossover (Hz) of the fixed PID.
     workers : int, optional
@@ -433,6 +435,9 @@ def tune(
             },
         )
     best = min([e for e in history if e.stable] or history, key=lambda e: e.objective)
+    # the start as evaluated (moved inside the analysis bounds if it had to be); the
+    # search box stays around the given start
+    box_start, start = start, history[0].config if history else start
     extra = {
         "start_bandwidth_hz": start.build(
             stage.mass, stage.force_constant, stage.control_period
@@ -447,7 +452,7 @@ def tune(
             "max_peak_sensitivity": MAX_PEAK_SENSITIVITY,
             "min_disk_margin": MIN_DISK_MARGIN,
         },
-        "at_search_bound": _at_bounds(best.config, start),
+        "at_search_bound": _at_bounds(best.config, box_start),
     }
     result = TuneResult(
         best=best.config,
