@@ -10,8 +10,9 @@ computed, by which library, and how it is checked against the simulated loop.
 
 from .analysis import DEFAULT_SPEEDS, Analysis, analyze, loop_label
 from .controllers import compensator_system, kalman_gain, observer_bandwidth_hz, pid_system
-from .loop import METRICS, LoopAnalysis, LoopSystems, analyze_loop, loop_systems
+from .loop import LoopSystems, analyze_loop, loop_systems
 from .plant import continuous_plant, discrete_plant, presliding_stiffness
+from .result import METRICS, LoopAnalysis
 
 __all__ = [
     "DEFAULT_SPEEDS",

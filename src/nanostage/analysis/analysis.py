@@ -11,7 +11,8 @@ import numpy as np
 
 from .. import _validate as check
 from ..compensators import VelocityScaledR
-from .loop import METRICS, LoopAnalysis, analyze_loop
+from .loop import analyze_loop
+from .result import METRICS, LoopAnalysis
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..compensators import Compensator

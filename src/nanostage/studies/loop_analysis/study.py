@@ -12,7 +12,7 @@ from typing import Any
 
 from ...analysis import Analysis, LoopAnalysis, analyze, analyze_loop, loop_label
 from ...analysis.figures import save_figures
-from ...analysis.loop import METRICS
+from ...analysis.result import METRICS
 from ...compensators import ObserverConfig
 from ...io import atomic_write_text
 from ...report.html import Figure, Section, escape, table
