@@ -125,7 +125,7 @@ def _tables(text: str) -> dict[str, list[list[str]]]:
 def test_every_paper_figure_is_written_as_a_png(drawn):
     figures, *_ = drawn
     assert list(figures) == list(FIGURE_NAMES)
-    assert len(figures) == 10  # Figs. 3 to 12 of the paper
+    assert len(figures) == 10  # Figs. 3 to 10 of the paper and two friction figures
     for name, path in figures.items():
         assert path.name == f"{name}.png"
         data = path.read_bytes()
@@ -310,7 +310,7 @@ FREQUENCIES = paper.SINE_FREQUENCIES_HZ
 class FakeRep:
     """The two accessors comparison_rows reads, from plain functions of (f, a)."""
 
-    def __init__(self, pid=None, kf=None, peak_ratio=None, linear=None, grid=True):
+    def __init__(self, pid=None, kf=None, peak_ratio=None, linear=None, grid=True, to_edge=0.3):
         pid = pid or (lambda f, a: 8.42 * (2000.0 / a) ** 0.5)
         kf = kf or (lambda f, a: 0.56 * (2000.0 / a) ** 0.5 * (1 + 0.2 * (f - 0.5)))
         peak_ratio = peak_ratio or (lambda f, a: 10.0)
@@ -333,7 +333,7 @@ class FakeRep:
                         }
                     )
         linear = linear or {
-            "pid": (2e-4, 1e4),
+            "pid": (2e-4, 2000.0),
             "pid+kf": (1e-5, 6000.0),
             "pid+kf-adaptive": (1e-5, 300.0),
         }
@@ -343,6 +343,7 @@ class FakeRep:
                 "nrmse_percent": n,
                 "rms_error_nm": pk / 3,
                 "peak_error_nm": pk,
+                "peak_to_reversal_s": to_edge,
                 "stable": True,
             }
             for c, (n, pk) in linear.items()
@@ -361,7 +362,8 @@ def _verdicts(fake) -> dict[str, str]:
 
 def test_a_study_like_the_paper_is_reproduced_everywhere():
     # 8.42 % and 0.56 % at 0.5 Hz / 2000 nm, PID independent of f, observer rising 1.2x,
-    # peak-error ratio 10x, linear ratio 20x, constant-R peak 6000 nm cured 20-fold
+    # peak-error ratio 10x, linear ratio 20x, PID linear peak 2000 nm 0.3 s from a stop,
+    # constant-R peak 6000 nm cured 20-fold, observer NRMSE falling with the amplitude
     rows = comparison_rows(FakeRep())
     assert {r["key"]: r["verdict"] for r in rows} == {r.key: REPRODUCED for r in PAPER_RESULTS}
     by_key = {r["key"]: r for r in rows}
@@ -382,15 +384,36 @@ def test_numbers_far_from_the_paper_are_not_reproduced():
     assert v["sine_ratio"] == NOT_REPRODUCED  # 3x vs 15x
     assert v["sine_error_amplitude_ratio"] == NOT_REPRODUCED  # 3x everywhere vs 10x
     assert v["linear_ratio_adaptive"] == NOT_REPRODUCED  # 4.6x vs 20x
+    assert v["linear_pid_peak"] == PARTLY  # 30 nm vs 2000 nm, but at a stop
     assert v["constant_r_oscillation"] == NOT_REPRODUCED  # 7 nm, adaptive no better
 
 
-def test_grid_ratio_partly_when_half_the_points_match():
-    # 10x at 0.5 and 1 Hz (8 of 12 points), 2x at 1.5 Hz
-    fake = FakeRep(peak_ratio=lambda f, a: 10.0 if f < 1.2 else 2.0)
-    assert _verdicts(fake)["sine_error_amplitude_ratio"] == PARTLY
-    fake = FakeRep(peak_ratio=lambda f, a: 10.0 if f < 0.7 else 2.0)  # 4 of 12
-    assert _verdicts(fake)["sine_error_amplitude_ratio"] == NOT_REPRODUCED
+def test_error_amplitude_ratio_is_judged_at_the_headline_sine_only():
+    # Figs. 4-5 show 0.5 Hz / 2000 nm only: the other grid points do not count
+    head = lambda f, a: 10.0 if (f == 0.5 and a == 2000.0) else 2.0  # noqa: E731
+    row = {r["key"]: r for r in comparison_rows(FakeRep(peak_ratio=head))}
+    assert row["sine_error_amplitude_ratio"]["verdict"] == REPRODUCED
+    assert row["sine_error_amplitude_ratio"]["ours"] == pytest.approx(10.0)
+    assert "over the grid 2-10x" in row["sine_error_amplitude_ratio"]["ours_text"]
+    off = lambda f, a: 4.0 if (f == 0.5 and a == 2000.0) else 10.0  # noqa: E731
+    assert _verdicts(FakeRep(peak_ratio=off))["sine_error_amplitude_ratio"] == PARTLY  # 2.5x
+
+
+def test_linear_pid_peak_verdicts():
+    # Fig. 8: almost 2000 nm at the motion reversals (rule: 1.5x, within 0.5 s of a stop)
+    far = {"pid": (2e-4, 2500.0), "pid+kf": (1e-5, 6000.0), "pid+kf-adaptive": (1e-5, 300.0)}
+    assert _verdicts(FakeRep(linear=far, to_edge=2.0))["linear_pid_peak"] == PARTLY
+    small = {"pid": (2e-4, 300.0), "pid+kf": (1e-5, 6000.0), "pid+kf-adaptive": (1e-5, 300.0)}
+    assert _verdicts(FakeRep(linear=small, to_edge=2.0))["linear_pid_peak"] == NOT_REPRODUCED
+    assert _verdicts(FakeRep(to_edge=math.inf))["linear_pid_peak"] == PARTLY
+
+
+def test_observer_amplitude_trend_verdicts():
+    # Fig. 7: with the observer NRMSE falls with the amplitude at every frequency
+    bump = lambda f, a: 0.56 * (2000.0 / a) ** 0.5 * (3.0 if (f == 1.5 and a == 5000) else 1.0)  # noqa: E731
+    assert _verdicts(FakeRep(kf=bump))["trend_kf_amplitude"] == PARTLY  # 2 of 3 fall
+    flat = lambda f, a: 0.56  # noqa: E731
+    assert _verdicts(FakeRep(kf=flat))["trend_kf_amplitude"] == NOT_REPRODUCED
 
 
 def test_pid_amplitude_trend_verdicts():
@@ -432,9 +455,9 @@ def test_observer_frequency_trend_verdicts():
 
 
 def test_constant_r_verdicts():
-    partly = {"pid": (2e-4, 1e4), "pid+kf": (1e-5, 6000.0), "pid+kf-adaptive": (1e-5, 5000.0)}
+    partly = {"pid": (2e-4, 2e3), "pid+kf": (1e-5, 6000.0), "pid+kf-adaptive": (1e-5, 5000.0)}
     assert _verdicts(FakeRep(linear=partly))["constant_r_oscillation"] == PARTLY
-    cured = {"pid": (2e-4, 1e4), "pid+kf": (1e-5, 60.0), "pid+kf-adaptive": (1e-5, 5.0)}
+    cured = {"pid": (2e-4, 2e3), "pid+kf": (1e-5, 60.0), "pid+kf-adaptive": (1e-5, 5.0)}
     assert _verdicts(FakeRep(linear=cured))["constant_r_oscillation"] == PARTLY
 
 

@@ -10,6 +10,7 @@ import sys
 import numpy as np
 import pytest
 
+from nanostage import presets
 from nanostage.cli import main
 from nanostage.studies.paper import paper_runs, run_paper
 
@@ -21,7 +22,14 @@ SINE_COLUMNS = [
     "rms_error_nm",
     "peak_error_nm",
 ]
-LINEAR_COLUMNS = ["controller", "nrmse_percent", "rms_error_nm", "peak_error_nm", "stable"]
+LINEAR_COLUMNS = [
+    "controller",
+    "nrmse_percent",
+    "rms_error_nm",
+    "peak_error_nm",
+    "peak_to_reversal_s",
+    "stable",
+]
 
 
 @pytest.fixture(scope="module")
@@ -57,8 +65,8 @@ def test_figures_report_and_summary(out):
         "fig08_linear_pid",
         "fig09_linear_kf",
         "fig10_linear_kf_adaptive",
-        "fig11_friction_sine",
-        "fig12_friction_linear",
+        "friction_sine",
+        "friction_linear",
         "constant_r_study",
     ):
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
@@ -84,6 +92,27 @@ def test_figures_report_and_summary(out):
     ratio = sine[(0.5, 2000.0, "pid")] / sine[(0.5, 2000.0, "pid+kf")]
     assert summary["sine_0p5hz_2000nm_ratio"] == pytest.approx(ratio, rel=1e-5)
     assert not list(out.parent.glob(".*staging*"))
+
+
+def test_default_and_calibrated_stage_side_by_side_with_their_verdict_counts(out):
+    # issue 14: the default and the paper-calibrated stage, each with its verdicts
+    from nanostage.studies.paper.data import PAPER_RESULTS
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary["stages"]) == ["default", "paper-calibrated"]
+    for name, side in summary["stages"].items():
+        counts = {"reproduced": 0, "partly": 0, "not_reproduced": 0}
+        for row in side["comparison_with_paper"]:
+            counts[row["verdict"].replace(" ", "_")] += 1
+        assert side["verdicts"] == counts, name
+        assert sum(counts.values()) == len(PAPER_RESULTS)
+    assert summary["verdicts"] == summary["stages"]["default"]["verdicts"]
+    calibrated = summary["stages"]["paper-calibrated"]
+    stage, pid = presets.load("paper-calibrated")
+    assert calibrated["bandwidth_hz"] == pid["bandwidth_hz"]
+    assert calibrated["stage"] == json.loads(json.dumps(stage.to_dict()))
+    html = (out / "report.html").read_text()
+    assert "verdict (paper-calibrated)" in html and 'id="sine-table-paper-calibrated"' in html
 
 
 def test_same_seed_same_results_whatever_the_workers():
@@ -114,7 +143,9 @@ def test_python_reproduce_writes_what_the_cli_writes(out, tmp_path):
     import nanostage
 
     dest = tmp_path / "py"
-    done = nanostage.reproduce(out=dest)
+    from nanostage.studies import side_from_preset
+
+    done = nanostage.reproduce(out=dest, others=(side_from_preset("paper-calibrated"),))
     # the same run twice: every file byte for byte but run.json (time of publishing, wall
     # times), the report and the figures included
     assert sorted(p.name for p in dest.iterdir()) == sorted(p.name for p in out.iterdir())
@@ -135,7 +166,11 @@ def test_plant_is_simulated_and_the_controller_built_on_the_stage(tmp_path):
     heavy.to_toml(plant_file)
     dest = tmp_path / "plant-run"
     assert (
-        main(["reproduce", "--plant", str(plant_file), "--workers", "1", "--out", str(dest)]) == 0
+        main(
+            ["reproduce", "--plant", str(plant_file), "--workers", "1", "--beside", "none",
+             "--out", str(dest)]
+        )  # fmt: skip
+        == 0
     )
     summary = json.loads((dest / "summary.json").read_text())
     assert summary["stage"] == json.loads(json.dumps(nominal.to_dict()))
@@ -190,7 +225,7 @@ def test_a_run_failing_half_way_leaves_nothing_under_the_final_name(tmp_path, mo
 
     monkeypatch.setattr(suite, "write_page", boom)
     dest = tmp_path / "half"
-    assert main(["reproduce", "--workers", "1", "--out", str(dest)]) == 2
+    assert main(["reproduce", "--workers", "1", "--beside", "none", "--out", str(dest)]) == 2
     assert not dest.exists()
     assert not list(tmp_path.glob(".*"))
 

@@ -138,6 +138,76 @@ class Progress:
         self.stream.flush()
 
 
+def add_preset_option(parser) -> None:
+    """Add ``--preset NAME`` (a named stage with its PID design, :mod:`nanostage.presets`).
+
+    With it the stage and the PID design (crossover, integral ratio, nonlinear gain) come
+    from the preset; ``--stage`` is refused beside it; ``--plant`` and an explicit
+    ``--bandwidth-hz`` still apply. Read it with :func:`load_stages` and
+    :func:`pid_design`.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    from .. import presets
+
+    parser.add_argument(
+        "--preset",
+        choices=presets.names(),
+        default=None,
+        help="named stage and PID design instead of --stage (default: none, i.e. "
+        "Stage.default() with the 80 Hz PID); paper-calibrated: fitted to the paper's "
+        "PID-only results, docs/calibration.md",
+    )
+
+
+def _preset(args):
+    from .. import presets
+
+    name = getattr(args, "preset", None)
+    return None if name is None else presets.load(name)
+
+
+def pid_design(args, default_bandwidth_hz: float = 80.0) -> tuple[float, dict]:
+    """The PID crossover and the further :meth:`PID.for_stage` options the options ask for.
+
+    ``--bandwidth-hz`` if given, else the ``--preset``'s crossover, else
+    ``default_bandwidth_hz``; the options (integral ratio, phase margin, nonlinear gain)
+    are the preset's, none without one.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options, possibly with ``preset`` and ``bandwidth_hz``.
+    default_bandwidth_hz : float
+        Crossover without either (Hz).
+
+    Returns
+    -------
+    tuple
+        ``(bandwidth_hz, options)``; ``PID.for_stage(stage, bandwidth_hz, **options)``.
+    """
+    loaded = _preset(args)
+    options: dict = {}
+    bandwidth = default_bandwidth_hz
+    if loaded is not None:
+        pid = dict(loaded[1])
+        bandwidth = pid.pop("bandwidth_hz")
+        options = pid
+    given = getattr(args, "bandwidth_hz", None)
+    return (bandwidth if given is None else given), options
+
+
+def stage_label(args) -> str:
+    """Name of the nominal stage for reports: the preset's, ``"stage"`` for a
+    ``--stage`` file, else ``"default"``."""
+    if getattr(args, "preset", None):
+        return args.preset
+    return "stage" if getattr(args, "stage", None) else "default"
+
+
 def load_stages(args) -> tuple:
     """The nominal stage (``--stage``, the controller's design model) and the simulated
     plant (``--plant``, default: the same), checked against each other and against
@@ -146,7 +216,9 @@ def load_stages(args) -> tuple:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed options with ``stage``, ``plant`` and possibly ``bandwidth_hz``.
+        Parsed options with ``stage``, ``plant`` and possibly ``preset`` (then the
+        nominal stage is the preset's, see :func:`add_preset_option`) and
+        ``bandwidth_hz``.
 
     Returns
     -------
@@ -162,14 +234,23 @@ def load_stages(args) -> tuple:
     from ..control import PID
     from ..stage import Stage
 
-    stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
+    loaded = _preset(args)
+    if loaded is not None and args.stage:
+        raise UsageError(
+            f"--stage and --preset exclude each other (the preset {args.preset} is a stage), "
+            f"got --stage {args.stage}"
+        )
+    if loaded is not None:
+        stage = loaded[0]
+    else:
+        stage = Stage.from_toml(args.stage) if args.stage else Stage.default()
     plant = Stage.from_toml(args.plant) if getattr(args, "plant", None) else stage
     if plant.control_rate != stage.control_rate:
         raise UsageError(
             f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
             f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
         )
-    bandwidth = getattr(args, "bandwidth_hz", None)
+    bandwidth = pid_design(args)[0] if hasattr(args, "bandwidth_hz") else None
     if bandwidth is not None:
         low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
         if not low <= bandwidth <= high:

@@ -6,7 +6,16 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import Progress, existing_file, load_stages, number, out_dir
+from ._common import (
+    Progress,
+    add_preset_option,
+    existing_file,
+    load_stages,
+    number,
+    out_dir,
+    pid_design,
+    stage_label,
+)
 
 
 def load_configs(path: Path | None):
@@ -35,24 +44,39 @@ def load_configs(path: Path | None):
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from ..studies import progress_steps, reproduce
+    from ..studies import progress_steps, reproduce, side_from_preset
 
     stage, plant = load_stages(args)
+    bandwidth_hz, pid_options = pid_design(args)
+    label = stage_label(args)
     constant, adaptive = load_configs(args.observer_config)
-    bar = Progress(progress_steps(), "reproduce")
+    beside = [] if args.beside == "none" or args.beside == label else [args.beside]
+    others = tuple(side_from_preset(name) for name in beside)
+    bar = Progress(progress_steps(others=len(others)), "reproduce")
     done = reproduce(
         stage,
         plant=plant,
         config=constant,
         adaptive=adaptive,
-        bandwidth_hz=args.bandwidth_hz,
+        bandwidth_hz=bandwidth_hz,
         seed=args.seed,
         workers=args.workers,
         progress=bar.step,
         out=args.out,
+        label=label,
+        pid_options=pid_options,
+        others=others,
     )
     rep = done["paper"]
     _print_table(rep, done.summary)
+    for name, side in done.summary["stages"].items():
+        c = side["verdicts"]
+        print(
+            f"{name}: {c['reproduced']} reproduced, {c['partly']} partly, "
+            f"{c['not_reproduced']} not reproduced (paper: 8.42 % -> 0.56 %; here "
+            f"{side['sine_0p5hz_2000nm_nrmse_percent']['pid']:.3g} % -> "
+            f"{side['sine_0p5hz_2000nm_nrmse_percent']['pid+kf']:.3g} %)"
+        )
     figures = sum(len(section.figures) for section in done.sections)
     print(
         f"wrote {args.out}/report.html, summary.json, sine_nrmse.csv, linear.csv and "
@@ -85,6 +109,7 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
+    from .. import presets
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
     rep = sub.add_parser("reproduce", help="the founding paper's study: tables, figures, report")
@@ -96,6 +121,14 @@ def add_parser(sub) -> None:
     rep.add_argument(
         "--plant", type=existing_file, help="stage TOML of the simulated plant (default: --stage)"
     )
+    add_preset_option(rep)
+    rep.add_argument(
+        "--beside",
+        choices=("none", *presets.names()),
+        default="paper-calibrated",
+        help="preset whose stage the paper study also runs on, shown side by side with "
+        "the main stage and the paper (default: paper-calibrated; none: only the main stage)",
+    )
     rep.add_argument(
         "--observer-config",
         type=existing_file,
@@ -105,8 +138,8 @@ def add_parser(sub) -> None:
     rep.add_argument(
         "--bandwidth-hz",
         type=number(0, 625, low_open=True),
-        default=DEFAULT_BANDWIDTH_HZ,
-        help="PID crossover (Hz)",
+        default=None,
+        help=f"PID crossover (Hz; default {DEFAULT_BANDWIDTH_HZ:g}, or the --preset's)",
     )
     rep.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
     rep.add_argument(

@@ -15,7 +15,16 @@ import math
 from pathlib import Path
 from typing import Any
 
-from ._common import NM, UsageError, existing_file, load_stages, number, out_dir
+from ._common import (
+    NM,
+    UsageError,
+    add_preset_option,
+    existing_file,
+    load_stages,
+    number,
+    out_dir,
+    pid_design,
+)
 
 #: shortest amplitude or distance (nm): below it a reference's variance underflows the
 #: NRMSE (paper eq. 8) and no interferometer resolves it
@@ -121,7 +130,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             f"got {args.trace_rate:g}"
         )
     ref, end, start, traj_meta, label = _reference(args, stage.control_rate)
-    pid = PID.for_stage(stage, args.bandwidth_hz)
+    bandwidth_hz, pid_options = pid_design(args)
+    pid = PID.for_stage(stage, bandwidth_hz, **pid_options)
     observer = None
     if args.observer != "none":
         from ._reproduce import load_configs
@@ -147,12 +157,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             "observer": args.observer,
             **traj_meta,
             "seed": args.seed,
-            "bandwidth_hz": args.bandwidth_hz,
+            "bandwidth_hz": bandwidth_hz,
+            "preset": args.preset,
+            "pid_options": pid_options,
             "controller": {
                 "kp": pid.kp,
                 "ki": pid.ki,
                 "kd": pid.kd,
                 "derivative_cutoff_hz": pid.derivative_cutoff_hz,
+                "nonlinear_gain": pid.nonlinear_gain,
+                "nonlinear_width": pid.nonlinear_width,
             },
             "stage": stage.to_dict(),
             "plant": plant.to_dict(),
@@ -204,6 +218,7 @@ def add_parser(sub) -> None:
         type=existing_file,
         help="stage TOML of the simulated plant (default: the --stage one)",
     )
+    add_preset_option(sim)
     sim.add_argument("--trajectory", choices=["sine", "linear"], default="sine")
     sim.add_argument("--amplitude-nm", type=number(MIN_LENGTH_NM, 1e8), default=2000.0)
     sim.add_argument("--frequency-hz", type=number(0, 100, low_open=True), default=0.5)
@@ -233,8 +248,9 @@ def add_parser(sub) -> None:
     sim.add_argument(
         "--bandwidth-hz",
         type=number(0, 1e9, low_open=True),
-        default=DEFAULT_BANDWIDTH_HZ,
-        help="PID crossover for PID.for_stage (Hz), within the stage's reachable range "
+        default=None,
+        help=f"PID crossover for PID.for_stage (Hz; default {DEFAULT_BANDWIDTH_HZ:g}, or the "
+        "--preset's), within the stage's reachable range "
         "(PID.min_bandwidth_hz to PID.max_bandwidth_hz: up to 535.8 Hz on the default stage)",
     )
     sim.add_argument(

@@ -6,9 +6,9 @@
 :data:`~nanostage.studies.suite.STUDIES` lists the ones ``nanostage reproduce`` runs.
 """
 
-from ._study import Setup, Study, StudyResult  # noqa: F401 - the protocol, see _study
+from ._study import Setup, Side, Study, StudyResult  # noqa: F401 - the protocol, see _study
 from .controllers import DEFAULT_BANDWIDTH_HZ, Controller, build_controller
-from .suite import STUDIES, Reproduced, progress_steps, reproduce
+from .suite import STUDIES, Reproduced, progress_steps, reproduce, side_from_preset
 
 __all__ = [
     "DEFAULT_BANDWIDTH_HZ",
@@ -16,7 +16,9 @@ __all__ = [
     "Controller",
     "Reproduced",
     "Setup",
+    "Side",
     "build_controller",
     "progress_steps",
     "reproduce",
+    "side_from_preset",
 ]

@@ -9,7 +9,7 @@ its folder under ``studies/`` and one line in :data:`nanostage.studies.suite.STU
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,6 +19,31 @@ from ..compensators import ObserverConfig
 from ..report.html import Section
 from ..stage import Stage
 from .controllers import DEFAULT_BANDWIDTH_HZ
+
+
+@dataclass(frozen=True)
+class Side:
+    """A further stage a study runs on beside the main one (``reproduce``'s side by side).
+
+    Parameters
+    ----------
+    label : str
+        Its name in the report and ``summary.json``.
+    stage : Stage
+        Nominal stage.
+    plant : Stage, optional
+        Simulated stage; ``stage`` if omitted.
+    bandwidth_hz : float
+        PID crossover (Hz).
+    pid_options : mapping
+        Further arguments of :meth:`~nanostage.PID.for_stage`.
+    """
+
+    label: str
+    stage: Stage
+    plant: Stage | None = None
+    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ
+    pid_options: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -45,6 +70,13 @@ class Setup:
         Where to run the simulations instead of a local pool.
     progress : callable, optional
         Called with a short text after each progress step.
+    label : str
+        Name of the main stage in the report and ``summary.json``.
+    pid_options : mapping
+        Further arguments of :meth:`~nanostage.PID.for_stage` for the main stage.
+    others : tuple of Side
+        Further stages shown beside the main one by the studies that compare stages
+        (the paper study); the others run on the main stage only.
     """
 
     stage: Stage
@@ -56,6 +88,9 @@ class Setup:
     workers: int | None = None
     executor: Executor | None = None
     progress: Callable[[str], None] | None = None
+    label: str = "default"
+    pid_options: Mapping[str, float] = field(default_factory=dict)
+    others: tuple[Side, ...] = ()
 
 
 class StudyResult(Protocol):

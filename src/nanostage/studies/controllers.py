@@ -9,6 +9,7 @@ stage only; the plant that is simulated is the caller's business.
 from __future__ import annotations
 
 import enum
+from collections.abc import Mapping
 
 from ..compensators import KalmanFrictionObserver, ObserverConfig
 from ..control import PID
@@ -38,6 +39,7 @@ def build_controller(
     config: ObserverConfig | None = None,
     adaptive: ObserverConfig | None = None,
     r_scale: float = 1.0,
+    pid_options: Mapping[str, float] | None = None,
 ) -> tuple[PID, KalmanFrictionObserver | None]:
     """The PID and the compensator (or None) of ``controller``, designed on ``nominal``.
 
@@ -55,15 +57,19 @@ def build_controller(
         Observer tuning with velocity-scaled R; the paper's if omitted.
     r_scale : float
         Factor on the observer's base R (both schedules).
+    pid_options : mapping, optional
+        Further arguments of :meth:`PID.for_stage` (``integral_ratio``,
+        ``phase_margin_deg``, ``nonlinear_gain``, ``nonlinear_width``), e.g. a preset's
+        (:func:`nanostage.presets.load`).
 
     Returns
     -------
     pid : PID
-        ``PID.for_stage(nominal, bandwidth_hz)``.
+        ``PID.for_stage(nominal, bandwidth_hz, **pid_options)``.
     compensator : KalmanFrictionObserver or None
         None for :attr:`Controller.PID`.
     """
-    pid = PID.for_stage(nominal, bandwidth_hz)
+    pid = PID.for_stage(nominal, bandwidth_hz, **dict(pid_options or {}))
     label = Controller(controller)
     if label is Controller.PID:
         return pid, None

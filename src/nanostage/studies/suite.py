@@ -22,7 +22,7 @@ from ..compensators import ObserverConfig
 from ..io import atomic_write_text, staged_directory
 from ..report.html import Section, write_page
 from ..stage import Stage
-from ._study import Setup, Study, StudyResult
+from ._study import Setup, Side, Study, StudyResult
 from .constant_r import ConstantRStudy
 from .controllers import DEFAULT_BANDWIDTH_HZ
 from .paper import PaperStudy
@@ -84,20 +84,42 @@ class Reproduced:
         return Path(out)
 
 
-def progress_steps(studies: tuple[Study, ...] = STUDIES) -> int:
+def side_from_preset(name: str) -> Side:
+    """A :class:`Side` for ``others`` from a preset (:func:`nanostage.presets.load`).
+
+    Parameters
+    ----------
+    name : str
+        Preset name, e.g. ``"paper-calibrated"``.
+
+    Returns
+    -------
+    Side
+        The preset's stage (as nominal stage and plant) and PID design.
+    """
+    from .. import presets
+
+    stage, pid = presets.load(name)
+    options = {k: v for k, v in pid.items() if k != "bandwidth_hz"}
+    return Side(name, stage, None, pid["bandwidth_hz"], options)
+
+
+def progress_steps(studies: tuple[Study, ...] = STUDIES, others: int = 0) -> int:
     """Progress steps :func:`reproduce` reports: the sum over the studies.
 
     Parameters
     ----------
     studies : tuple of Study
         The studies run.
+    others : int
+        Stages beside the main one (``reproduce``'s ``others``).
 
     Returns
     -------
     int
         The number of progress calls.
     """
-    return sum(study.steps for study in studies)
+    return sum(study.steps + others * getattr(study, "steps_per_stage", 0) for study in studies)
 
 
 def reproduce(
@@ -113,6 +135,9 @@ def reproduce(
     progress: Callable[[str], None] | None = None,
     out: Path | None = None,
     studies: tuple[Study, ...] = STUDIES,
+    label: str = "default",
+    pid_options: dict[str, float] | None = None,
+    others: tuple[Side, ...] = (),
 ) -> Reproduced:
     """Run the studies of ``nanostage reproduce`` and, with ``out``, write all its files.
 
@@ -142,6 +167,15 @@ def reproduce(
         ``report.html`` there (:meth:`Reproduced.save`).
     studies : tuple of Study
         The studies to run; :data:`STUDIES` by default.
+    label : str
+        Name of the stage in the report and ``summary.json``.
+    pid_options : dict, optional
+        Further arguments of :meth:`~nanostage.PID.for_stage` (a preset's PID design,
+        :func:`nanostage.presets.load`).
+    others : tuple of Side
+        Further stages the paper study runs on and shows beside the main one (in the
+        same parallel map), e.g. ``Side("paper-calibrated", *presets.load(...))``; see
+        :func:`side_from_preset`.
 
     Returns
     -------
@@ -169,6 +203,9 @@ def reproduce(
         workers=workers,
         executor=executor,
         progress=progress,
+        label=label,
+        pid_options=dict(pid_options or {}),
+        others=tuple(others),
     )
     results = {study.name: study.run(setup) for study in studies}
     summary: dict[str, Any] = {"nanostage_version": __version__}

@@ -14,12 +14,17 @@ Verdict rules (each result gets ``"reproduced"``, ``"partly"`` or ``"not reprodu
 - **A claim checked case by case** (per frequency or per amplitude, or per grid point):
   ``"reproduced"`` if it holds in every case, ``"partly"`` if in at least half of
   them, else ``"not reproduced"`` (:func:`share_verdict`).
-- ``sine_error_amplitude_ratio``: the cases are the 12 grid points; a point holds when its
-  ratio of peak errors, PID / PID + observer, lies within :data:`VALUE_FACTOR` of the
-  paper's. The paper's "about 10x" is the error amplitude of Figs. 4-5, which differs from
-  the 15x NRMSE ratio of the same run; the NRMSE ratios are reported beside it.
-- ``trend_pid_amplitude``: the cases are the frequencies; one holds when the PID NRMSE
-  falls strictly with the amplitude.
+- ``sine_error_amplitude_ratio``: the number rule on the ratio of peak errors, PID / PID +
+  observer, at 0.5 Hz / 2000 nm. The paper's "about 10x" is the error amplitude of
+  Figs. 4-5, the headline sine only (it differs from the 15x NRMSE ratio of the same run);
+  the headline NRMSE ratio and the peak ratios over the grid are reported beside it.
+- ``linear_pid_peak``: two parts, (a) the PID's peak error on the linear move within
+  :data:`VALUE_FACTOR` of the paper's "almost 2000 nm" (Fig. 8), (b) the peak lies within
+  :data:`REVERSAL_WINDOW_S` (0.5 s) of a start or stop of the motion ("at the motion
+  reversals"). Both: ``"reproduced"``; one: ``"partly"``; none: ``"not reproduced"``.
+- ``trend_pid_amplitude`` and ``trend_kf_amplitude`` (Figs. 6 and 7): the cases are the
+  frequencies; one holds when the NRMSE (PID alone, or with the observer) falls strictly
+  with the amplitude.
 - ``trend_pid_frequency``: the cases are the amplitudes; one holds when the max / min of
   the PID NRMSE over the frequencies is below :data:`FLAT_RATIO` (1.3).
 - ``trend_kf_frequency``: ``"reproduced"`` if at every amplitude the observer's NRMSE
@@ -57,6 +62,8 @@ FLAT_RATIO = 1.3
 SLIGHT_RATIO = 2.0
 #: "cured by scaling R": adaptive-R peak error at most this fraction of the constant-R one
 CURE_RATIO = 0.5
+#: a peak error "at the motion reversals": within this time of a start or stop (s)
+REVERSAL_WINDOW_S = 0.5
 #: the sine of Figs. 4 and 5
 HEADLINE_FREQUENCY_HZ = 0.5
 HEADLINE_AMPLITUDE_NM = 2000.0
@@ -252,41 +259,57 @@ def _gmean(values: Sequence[float]) -> float:
     return float(np.exp(np.mean(np.log(values)))) if values and ok else math.nan
 
 
-def _grid_ratio_row(result: PaperResult, sine_rows: Sequence[dict]) -> dict[str, Any]:
+def _amplitude_ratio_row(result: PaperResult, sine_rows: Sequence[dict]) -> dict[str, Any]:
     # the paper's "error amplitude" (Figs. 4-5) is the peak of the error, not its RMS:
     # its 10x differs from the 15x NRMSE ratio of the same run
-    peak = _grid_ratios(
-        _grid(sine_rows, Controller.PID, "peak_error_nm"),
-        _grid(sine_rows, Controller.PID_KF, "peak_error_nm"),
-    )
-    nrmse = _grid_ratios(_grid(sine_rows, Controller.PID), _grid(sine_rows, Controller.PID_KF))
+    f0, a0 = HEADLINE_FREQUENCY_HZ, HEADLINE_AMPLITUDE_NM
+    peak_pid = _grid(sine_rows, Controller.PID, "peak_error_nm")
+    peak_kf = _grid(sine_rows, Controller.PID_KF, "peak_error_nm")
+    head = _ratio(_lookup(peak_pid, f0, a0), _lookup(peak_kf, f0, a0))
     rule = (
-        "peak error (PID) / peak error (PID + observer) over the metric window at every grid "
-        f"point; a point holds within {VALUE_FACTOR:g}x of the paper's; all points: "
-        "reproduced, at least half: partly"
+        f"peak error (PID) / peak error (PID + observer) over the metric window at {f0:g} Hz / "
+        f"{a0:g} nm; reproduced within {VALUE_FACTOR:g}x of the paper's, partly within "
+        f"{PARTLY_FACTOR:g}x"
     )
-    if not peak:
+    if head is None:
         return _row(result, None, "n/a", NOT_EVALUATED, rule)
-    holding = sum(value_verdict(r, result.value) == REPRODUCED for r in peak)
-    gmean = _gmean(peak)
-    text = (
-        f"peak-error ratio {_fold_range(peak)}x (geometric mean {_fmt(gmean, 2)}x), "
-        f"{holding}/{len(peak)} points within {VALUE_FACTOR:g}x of {result.value:g}x"
+    nrmse = _ratio(
+        _lookup(_grid(sine_rows, Controller.PID), f0, a0),
+        _lookup(_grid(sine_rows, Controller.PID_KF), f0, a0),
     )
-    if nrmse:
-        text += f"; NRMSE ratio {_fold_range(nrmse)}x (geometric mean {_fmt(_gmean(nrmse), 2)}x)"
-    return _row(result, gmean, text, share_verdict(holding, len(peak)), rule)
+    text = f"peak-error ratio {_fmt(head, 3)}x; NRMSE ratio {_fmt(nrmse, 3)}x"
+    grid = _grid_ratios(peak_pid, peak_kf)
+    if len(grid) > 1:
+        text += f"; peak-error ratio over the grid {_fold_range(grid)}x"
+    return _row(result, head, text, value_verdict(head, result.value), rule)
 
 
-def _trend_pid_amplitude(result: PaperResult, pid) -> dict[str, Any]:
-    freqs = sorted({f for f, _ in pid})
+def _linear_peak_row(result: PaperResult, linear: dict[str, dict]) -> dict[str, Any]:
+    rule = (
+        f"(a) peak error of the linear move, PID alone, within {VALUE_FACTOR:g}x of the "
+        f"paper's; (b) the peak within {REVERSAL_WINDOW_S:g} s of a start or stop of the "
+        "motion; both: reproduced, one: partly"
+    )
+    pid = linear.get(Controller.PID)
+    if pid is None:
+        return _row(result, None, "n/a", NOT_EVALUATED, rule)
+    peak = float(pid["peak_error_nm"])
+    to_edge = float(pid.get("peak_to_reversal_s", math.nan))
+    a_ok = value_verdict(peak, result.value) == REPRODUCED
+    b_ok = math.isfinite(to_edge) and to_edge <= REVERSAL_WINDOW_S
+    text = f"peak error {_fmt(peak)} nm, {_fmt(to_edge, 2)} s from a start or stop of the motion"
+    return _row(result, peak, text, share_verdict(int(a_ok) + int(b_ok), 2), rule)
+
+
+def _trend_amplitude(result: PaperResult, grid, who: str = "PID") -> dict[str, Any]:
+    freqs = sorted({f for f, _ in grid})
     falling = []
     for f in freqs:
-        _, v = _series(pid, f, "amplitude")
+        _, v = _series(grid, f, "amplitude")
         falling.append(len(v) > 1 and bool(np.all(np.diff(v) < 0)))
     n = sum(falling)
     rule = (
-        "per frequency: PID NRMSE strictly decreasing with the amplitude; "
+        f"per frequency: NRMSE ({who}) strictly decreasing with the amplitude; "
         "all frequencies: reproduced, at least half: partly"
     )
     if not freqs:
@@ -383,6 +406,32 @@ def _constant_r_row(result: PaperResult, linear: dict[str, dict]) -> dict[str, A
     return _row(result, peak, text, share_verdict(int(a_ok) + int(b_ok), 2), rule)
 
 
+def verdict_counts(rows: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """How many comparisons got each verdict, the ``verdicts`` entry of ``summary.json``.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        From :func:`comparison_rows`.
+
+    Returns
+    -------
+    dict
+        ``{"reproduced": n, "partly": n, "not_reproduced": n}`` (and ``"not_evaluated"``
+        when a row was not evaluated).
+
+    Examples
+    --------
+    >>> verdict_counts([{"verdict": "reproduced"}, {"verdict": "not reproduced"}])
+    {'reproduced': 1, 'partly': 0, 'not_reproduced': 1}
+    """
+    counts = {"reproduced": 0, "partly": 0, "not_reproduced": 0}
+    for row in rows:
+        key = row["verdict"].replace(" ", "_")
+        counts[key] = counts.get(key, 0) + 1
+    return counts
+
+
 def comparison_rows(
     rep: StudyView, paper_results: Sequence[PaperResult] = PAPER_RESULTS
 ) -> list[dict[str, Any]]:
@@ -431,11 +480,15 @@ def comparison_rows(
                 _value_row(res, _ratio(head_pid, head_kf), f"NRMSE ratio at {f0:g} Hz / {a0:g} nm")
             )
         elif key == "sine_error_amplitude_ratio":
-            rows.append(_grid_ratio_row(res, sine))
+            rows.append(_amplitude_ratio_row(res, sine))
+        elif key == "linear_pid_peak":
+            rows.append(_linear_peak_row(res, linear))
         elif key == "linear_ratio_adaptive":
             rows.append(_value_row(res, _ratio(lin_pid, lin_adapt), "NRMSE ratio, linear move"))
         elif key == "trend_pid_amplitude":
-            rows.append(_trend_pid_amplitude(res, pid))
+            rows.append(_trend_amplitude(res, pid))
+        elif key == "trend_kf_amplitude":
+            rows.append(_trend_amplitude(res, kf, "PID + observer"))
         elif key == "trend_pid_frequency":
             rows.append(_trend_pid_frequency(res, pid))
         elif key == "trend_kf_frequency":

@@ -53,33 +53,49 @@ class PaperResult:
     source: str
 
 
+#: what the paper reports, with the figure it shows it in (the paper has Figs. 1-10 and
+#: no table; the numbers 8.42 % and 0.56 % are quoted beside Figs. 4 and 5)
 PAPER_RESULTS = (
-    PaperResult("sine_pid", "NRMSE, PID alone, 0.5 Hz / 2000 nm", 8.42, "%", "Fig. 4, Table"),
-    PaperResult("sine_kf", "NRMSE, PID + observer, 0.5 Hz / 2000 nm", 0.56, "%", "Fig. 5, Table"),
+    PaperResult("sine_pid", "NRMSE, PID alone, 0.5 Hz / 2000 nm", 8.42, "%", "Fig. 4"),
+    PaperResult("sine_kf", "NRMSE, PID + observer, 0.5 Hz / 2000 nm", 0.56, "%", "Fig. 5"),
     PaperResult(
         "sine_ratio",
         "NRMSE ratio PID / PID + observer at 0.5 Hz / 2000 nm",
         15.0,
         "x",
-        "8.42 / 0.56",
+        "Figs. 4-5 (8.42 / 0.56)",
     ),
     PaperResult(
         "sine_error_amplitude_ratio",
-        "error amplitude ratio on the sines",
+        "tracking-error amplitude ratio PID / PID + observer at 0.5 Hz / 2000 nm",
         10.0,
         "x",
         "Figs. 4-5 (about 10x)",
+    ),
+    PaperResult(
+        "linear_pid_peak",
+        "PID alone, linear move: peak error, at the motion reversals",
+        2000.0,
+        "nm",
+        "Fig. 8 (almost 2000 nm)",
     ),
     PaperResult(
         "linear_ratio_adaptive",
         "NRMSE ratio PID / PID + observer (adaptive R), linear move",
         20.0,
         "x",
-        "Figs. 8-10 (about 20x)",
+        "Figs. 8 and 10 (nearly 20x)",
     ),
     PaperResult("trend_pid_amplitude", "PID NRMSE falls with the amplitude", None, "", "Fig. 6"),
     PaperResult(
         "trend_pid_frequency", "PID NRMSE barely depends on the frequency", None, "", "Fig. 6"
+    ),
+    PaperResult(
+        "trend_kf_amplitude",
+        "with the observer NRMSE falls with the amplitude",
+        None,
+        "",
+        "Fig. 7",
     ),
     PaperResult(
         "trend_kf_frequency",

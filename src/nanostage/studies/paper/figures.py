@@ -61,13 +61,14 @@ CAPTIONS: dict[str, str] = {
     "fig10_linear_kf_adaptive": (
         "Counterpart of Fig. 10: the linear move with the observer and R scaled with the velocity."
     ),
-    "fig11_friction_sine": (
-        "Counterpart of Fig. 11: true friction force and the observer's estimate on the "
-        "0.5 Hz / 2000 nm sine, and their difference."
+    "friction_sine": (
+        "nanostage's own figure (the paper has none like it): true friction force and the "
+        "observer's estimate on the 0.5 Hz / 2000 nm sine, and their difference."
     ),
-    "fig12_friction_linear": (
-        "Counterpart of Fig. 12: true friction force and the observer's estimate on the "
-        "linear move, constant R (left) and velocity-scaled R (right), and their difference."
+    "friction_linear": (
+        "nanostage's own figure (the paper has none like it): true friction force and the "
+        "observer's estimate on the linear move, constant R (left) and velocity-scaled R "
+        "(right), and their difference."
     ),
 }
 
@@ -308,7 +309,7 @@ def _friction_panels(ax_f, ax_d, res: SimulationResult) -> None:
 
 
 def fig_friction_sine(o: RunOutcome, path: Path) -> Path:
-    """True and estimated friction on the 0.5 Hz / 2000 nm sine, and the difference (Fig. 11).
+    """True and estimated friction on the 0.5 Hz / 2000 nm sine, and the difference.
 
     Parameters
     ----------
@@ -326,14 +327,12 @@ def fig_friction_sine(o: RunOutcome, path: Path) -> Path:
     _friction_panels(axes[0, 0], axes[1, 0], o.result)
     for ax in axes[:, 0]:
         _mark_window(ax, metric_start(o.spec))
-    axes[0, 0].set_title(
-        f"Fig. 11 - friction, {_case(o)}: {_nrmse_text(o.nrmse_percent)}", fontsize=10
-    )
+    axes[0, 0].set_title(f"friction, {_case(o)}: {_nrmse_text(o.nrmse_percent)}", fontsize=10)
     return save_png(fig, path)
 
 
 def fig_friction_linear(outcomes: Sequence[RunOutcome], path: Path) -> Path:
-    """True and estimated friction on the linear move, constant and adaptive R (Fig. 12).
+    """True and estimated friction on the linear move, constant and adaptive R.
 
     Parameters
     ----------
@@ -356,7 +355,7 @@ def fig_friction_linear(outcomes: Sequence[RunOutcome], path: Path) -> Path:
         )
     axes[0, 1].set_ylabel("")
     axes[1, 1].set_ylabel("")
-    fig.suptitle("Fig. 12 - friction force and its estimate on the linear move")
+    fig.suptitle("Friction force and its estimate on the linear move")
     return save_png(fig, path)
 
 
@@ -368,7 +367,7 @@ def _draw(job: tuple[Callable[..., Path], tuple]) -> Path:
 def save_paper_figures(
     rep: StudyView, out_dir: Path, workers: int | None = None
 ) -> dict[str, Path]:
-    """Write the counterparts of the founding paper's Figs. 3 to 12 as PNGs.
+    """Write the counterparts of the paper's Figs. 3 to 10 and two friction figures as PNGs.
 
     Draws only what ``rep`` holds (its metrics and the kept runs: the 0.5 Hz / 2000 nm
     sine with and without the observer, the linear move with each controller); nothing
@@ -431,15 +430,15 @@ def save_paper_figures(
         o = linear[controller]
         velocity = _linear_reference(traj, o.result)
         jobs[name] = (fig_linear, (o, number, lin_lim, velocity, dest(name)))
-    jobs["fig11_friction_sine"] = (
+    jobs["friction_sine"] = (
         fig_friction_sine,
-        (sines[Controller.PID_KF], dest("fig11_friction_sine")),
+        (sines[Controller.PID_KF], dest("friction_sine")),
     )
-    jobs["fig12_friction_linear"] = (
+    jobs["friction_linear"] = (
         fig_friction_linear,
         (
             (linear[Controller.PID_KF], linear[Controller.PID_KF_ADAPTIVE]),
-            dest("fig12_friction_linear"),
+            dest("friction_linear"),
         ),
     )
     paths = parallel_map(_draw, jobs.values(), workers=workers)

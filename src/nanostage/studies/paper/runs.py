@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
+
+import numpy as np
 
 from ...compensators import ObserverConfig
 from ...control import PID
@@ -94,6 +97,34 @@ def linear_move(rate: float) -> Trajectory:
     )
 
 
+def peak_to_motion_edge(result: SimulationResult, start: float = 0.0) -> float:
+    """Time from the peak error to the nearest start or stop of the reference's motion (s).
+
+    The motion is where ``|dx_ref/dt|`` exceeds 1e-3 of the paper's cruise velocity; on
+    the linear move its edges are the starts and stops around the reversal.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        A run.
+    start : float
+        Look for the peak from this time on (s).
+
+    Returns
+    -------
+    float
+        Seconds (``inf`` if the reference never starts or stops, or the run diverged).
+    """
+    w = result.t >= start
+    if not result.stable or np.count_nonzero(w) < 2:
+        return math.inf
+    t, err = result.t[w], result.error[w]
+    k = int(np.argmax(np.abs(err)))
+    moving = np.abs(np.gradient(result.reference[w], t)) > 1e-3 * data.LINEAR_MAX_VELOCITY
+    edges = t[np.flatnonzero(np.diff(moving.astype(np.int8)))]
+    return float(np.min(np.abs(edges - t[k]))) if edges.size else math.inf
+
+
 def metric_start(spec: RunSpec) -> float:
     """Start of the metric window (s): after the sine's start-up periods; 0 for the move.
 
@@ -135,6 +166,9 @@ class RunOutcome:
         :class:`~nanostage.SimulationResult`).
     tracking : bool or None
         The position followed the reference over the metric window.
+    peak_to_reversal_s : float
+        Time from the peak error to the nearest start or stop of the motion (s;
+        :func:`peak_to_motion_edge`), for the linear move; NaN for the sines.
     result : SimulationResult or None
         The whole run, if kept.
     """
@@ -147,6 +181,7 @@ class RunOutcome:
     reason: str
     limit_cycle: bool = False
     tracking: bool | None = True
+    peak_to_reversal_s: float = math.nan
     result: SimulationResult | None = None
 
 
@@ -158,6 +193,7 @@ def run_one(
     config: ObserverConfig,
     adaptive: ObserverConfig,
     seed: int,
+    pid_options: dict[str, float] | None = None,
 ) -> RunOutcome:
     """Simulate one spec on ``plant`` with the controller designed on ``stage``.
 
@@ -177,6 +213,8 @@ def run_one(
         Observer tuning with velocity-scaled R.
     seed : int
         Noise seed.
+    pid_options : dict, optional
+        Further arguments of :meth:`PID.for_stage`.
 
     Returns
     -------
@@ -191,7 +229,12 @@ def run_one(
     else:
         ref = linear_move(stage.control_rate)
     pid, compensator = build_controller(
-        spec.controller, stage, bandwidth_hz, config=config, adaptive=adaptive
+        spec.controller,
+        stage,
+        bandwidth_hz,
+        config=config,
+        adaptive=adaptive,
+        pid_options=pid_options,
     )
     start = metric_start(spec)
     result = simulate(plant, ref, pid, compensator, seed=seed, metric_start=start)
@@ -204,6 +247,9 @@ def run_one(
         reason=result.reason,
         limit_cycle=result.limit_cycle,
         tracking=result.tracking,
+        peak_to_reversal_s=(
+            peak_to_motion_edge(result, start) if spec.kind == "linear" else math.nan
+        ),
         result=result if spec.keep else None,
     )
 
@@ -224,6 +270,8 @@ class StudyView(Protocol):
     bandwidth_hz: float
     seed: int
     wall_time_s: float
+    label: str
+    pid_options: dict[str, float]
 
     def sine_rows(self) -> list[dict[str, Any]]:
         """Rows of ``sine_nrmse.csv``."""

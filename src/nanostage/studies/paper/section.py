@@ -105,7 +105,7 @@ def _stage_items(s: Stage) -> list[tuple[str, str]]:
     return items
 
 
-def _header(rep: StudyView) -> str:
+def _pid_items(rep: StudyView) -> list[tuple[str, str]]:
     p = rep.pid
     pid_items = [
         ("bandwidth (crossover)", f"{rep.bandwidth_hz:g} Hz"),
@@ -118,6 +118,11 @@ def _header(rep: StudyView) -> str:
         pid_items.append(
             ("nonlinear gain", f"{p.nonlinear_gain:g} beyond {p.nonlinear_width * 1e9:g} nm")
         )
+    return pid_items
+
+
+def _header(rep: StudyView) -> str:
+    pid_items = _pid_items(rep)
     obs_items = _observer_items("constant R", rep.config, rep.stage) + _observer_items(
         "adaptive R", rep.adaptive, rep.stage
     )
@@ -143,11 +148,61 @@ def _header(rep: StudyView) -> str:
         f'<p class="meta">seed {escape(rep.seed)} &middot; '
         f"{len(rep.outcomes)} runs &middot; {escape(stab)}</p>\n"
         "<p>A. Amthor, S. Zschaeck, C. Ament, &ldquo;Position control on nanometer scale "
-        "based on an adaptive friction compensation scheme&rdquo; (TU Ilmenau), Figs. 3-12, "
+        "based on an adaptive friction compensation scheme&rdquo; (TU Ilmenau), Figs. 3-10, "
         "run on the simulated stage below.</p>\n"
         "<h3>Stage (nominal)</h3>\n" + params(_stage_items(rep.stage)) + "\n" + plant + ""
         "<h3>Controller (PID)</h3>\n" + params(pid_items) + "\n"
         "<h3>Friction observer</h3>\n" + params(obs_items) + "\n"
+    )
+
+
+def _side_by_side_table(reps: Sequence[StudyView], paper_results) -> str:
+    """One row per paper result; per stage its figure and verdict."""
+    per_stage = [comparison_rows(rep, paper_results) for rep in reps]
+    body = []
+    for i, r in enumerate(per_stage[0]):
+        row = [
+            (escape(r["description"]), ""),
+            (escape(r["source"]), ""),
+            (escape(r["paper_text"]), "num"),
+        ]
+        for rows in per_stage:
+            v = rows[i]["verdict"]
+            row += [
+                (escape(rows[i]["ours_text"]), ""),
+                (escape(v), "verdict-" + v.replace(" ", "-")),
+            ]
+        row.append((escape(r["rule"]), "meta"))
+        body.append(row)
+    header = ["result", "paper's source", "paper"]
+    for rep in reps:
+        header += [f"{rep.label}", f"verdict ({rep.label})"]
+    header.append("rule")
+    return table("comparison-table", tuple(header), body)
+
+
+def _counts_text(reps: Sequence[StudyView], paper_results) -> str:
+    from .comparison import verdict_counts
+
+    parts = []
+    for rep in reps:
+        c = verdict_counts(comparison_rows(rep, paper_results))
+        parts.append(
+            f"{escape(rep.label)}: {c['reproduced']} reproduced, {c['partly']} partly, "
+            f"{c['not_reproduced']} not reproduced"
+        )
+    return f'<p class="meta">Of {len(paper_results)} comparisons: ' + "; ".join(parts) + ".</p>"
+
+
+def _other_stage(rep: StudyView) -> str:
+    return "\n".join(
+        [
+            f"<h3>The {escape(rep.label)} stage</h3>",
+            params(_stage_items(rep.stage)),
+            params(_pid_items(rep)),
+            _sine_table(rep, f"sine-table-{rep.label}"),
+            _linear_table(rep, f"linear-table-{rep.label}"),
+        ]
     )
 
 
@@ -167,7 +222,7 @@ def _comparison_table(rows: Sequence[dict[str, Any]]) -> str:
     return table("comparison-table", header, body)
 
 
-def _sine_table(rep: StudyView) -> str:
+def _sine_table(rep: StudyView, table_id: str = "sine-table") -> str:
     body = [
         [
             (_num(r["frequency_hz"]), "num"),
@@ -180,10 +235,10 @@ def _sine_table(rep: StudyView) -> str:
         for r in rep.sine_rows()
     ]
     header = ("f (Hz)", "amplitude (nm)", "controller", "NRMSE (%)", "RMS (nm)", "peak (nm)")
-    return table("sine-table", header, body)
+    return table(table_id, header, body)
 
 
-def _linear_table(rep: StudyView) -> str:
+def _linear_table(rep: StudyView, table_id: str = "linear-table") -> str:
     body = [
         [
             (escape(r["controller"]), ""),
@@ -195,7 +250,7 @@ def _linear_table(rep: StudyView) -> str:
         for r in rep.linear_rows()
     ]
     header = ("controller", "NRMSE (%)", "RMS (nm)", "peak (nm)", "stable")
-    return table("linear-table", header, body)
+    return table(table_id, header, body)
 
 
 def paper_section(
@@ -221,11 +276,17 @@ def paper_section(
     Section
         Its HTML escapes every text.
     """
+    others = tuple(getattr(rep, "others", ()))
+    if others:
+        against = _side_by_side_table((rep, *others), paper_results)
+    else:
+        against = _comparison_table(comparison_rows(rep, paper_results))
     body = "\n".join(
         [
             _header(rep),
             "<h3>Against the paper</h3>",
-            _comparison_table(comparison_rows(rep, paper_results)),
+            _counts_text((rep, *others), paper_results),
+            against,
             '<p class="meta">Verdicts follow fixed rules (the &ldquo;rule&rdquo; column; '
             "<code>nanostage.studies.paper.comparison</code>): a number is reproduced within "
             f"{VALUE_FACTOR:g}x of the paper's and partly within {PARTLY_FACTOR:g}x; a claim "
@@ -237,6 +298,7 @@ def paper_section(
             _sine_table(rep),
             "<h3>Linear move</h3>",
             _linear_table(rep),
+            *(_other_stage(o) for o in others),
             "<h3>Figures</h3>",
         ]
     )

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +28,7 @@ from ...sim import SimulationResult, simulate
 from ...stage import Stage
 from ...trajectory import sine
 from .._files import csv_text
-from .._study import Setup
+from .._study import Setup, Side
 from ..controllers import Controller, build_controller
 from . import data
 from .runs import RunOutcome, RunSpec, paper_runs, run_one
@@ -57,7 +57,15 @@ class Reproduction:
     seed : int
         Noise seed.
     wall_time_s : float
-        Wall time of the runs (s).
+        Wall time of the runs (s; shared by the sides run together).
+    label : str
+        Name of the stage in the report and ``summary.json`` (``"default"``, a preset's
+        name, ``"stage"`` for a ``--stage`` file).
+    pid_options : dict
+        Further arguments of :meth:`PID.for_stage` the PID was designed with.
+    others : tuple of Reproduction
+        The same study on other stages, shown beside this one (``reproduce``'s side by
+        side); empty for a single stage.
     """
 
     outcomes: list[RunOutcome]
@@ -69,6 +77,9 @@ class Reproduction:
     bandwidth_hz: float
     seed: int
     wall_time_s: float
+    label: str = "default"
+    pid_options: dict[str, float] = field(default_factory=dict)
+    others: tuple[Reproduction, ...] = ()
 
     def sine_rows(self) -> list[dict[str, Any]]:
         """Rows of ``sine_nrmse.csv``.
@@ -98,7 +109,8 @@ class Reproduction:
         Returns
         -------
         list of dict
-            ``controller, nrmse_percent, rms_error_nm, peak_error_nm, stable`` per run.
+            ``controller, nrmse_percent, rms_error_nm, peak_error_nm,
+            peak_to_reversal_s, stable`` per run.
         """
         return [
             {
@@ -106,6 +118,7 @@ class Reproduction:
                 "nrmse_percent": o.nrmse_percent,
                 "rms_error_nm": o.rms_error_nm,
                 "peak_error_nm": o.peak_error_nm,
+                "peak_to_reversal_s": o.peak_to_reversal_s,
                 "stable": o.stable,
             }
             for o in self.outcomes
@@ -225,11 +238,28 @@ class Reproduction:
         dict
             JSON-ready; ``"stage"`` is the nominal stage, ``"plant"`` the simulated one.
         """
-        from .comparison import comparison_rows
+        from .comparison import comparison_rows, verdict_counts
 
+        rows = comparison_rows(self)
+        stages = {}
+        for rep in (self, *self.others):
+            side_rows = rows if rep is self else comparison_rows(rep)
+            stages[rep.label] = {
+                "verdicts": verdict_counts(side_rows),
+                **rep.headline(),
+                "comparison_with_paper": side_rows,
+                "bandwidth_hz": rep.bandwidth_hz,
+                "pid_options": dict(rep.pid_options),
+                "controller": _pid_dict(rep.pid),
+                "stage": rep.stage.to_dict(),
+                "plant": rep.plant.to_dict(),
+            }
         return {
             **self.headline(),
-            "comparison_with_paper": comparison_rows(self),
+            "stage_label": self.label,
+            "verdicts": verdict_counts(rows),
+            "comparison_with_paper": rows,
+            "stages": stages,
             "sine_metric_window": "periods 2-3 of 3 (the first period is the start-up transient)",
             "linear_metric_window": "the whole move, rests included",
             "bandwidth_hz": self.bandwidth_hz,
@@ -238,12 +268,8 @@ class Reproduction:
                 "constant": self.config.to_dict()["observer"],
                 "adaptive": self.adaptive.to_dict()["observer"],
             },
-            "controller": {
-                "kp": self.pid.kp,
-                "ki": self.pid.ki,
-                "kd": self.pid.kd,
-                "derivative_cutoff_hz": self.pid.derivative_cutoff_hz,
-            },
+            "pid_options": dict(self.pid_options),
+            "controller": _pid_dict(self.pid),
             "stage": self.stage.to_dict(),
             "plant": self.plant.to_dict(),
         }
@@ -271,6 +297,17 @@ class Reproduction:
         return paper_section(self, figures)
 
 
+def _pid_dict(pid: PID) -> dict[str, float]:
+    return {
+        "kp": pid.kp,
+        "ki": pid.ki,
+        "kd": pid.kd,
+        "derivative_cutoff_hz": pid.derivative_cutoff_hz,
+        "nonlinear_gain": pid.nonlinear_gain,
+        "nonlinear_width": pid.nonlinear_width,
+    }
+
+
 def _run_job(job: tuple) -> RunOutcome:
     return run_one(*job)
 
@@ -286,6 +323,9 @@ def run_paper(
     workers: int | None = None,
     executor: Executor | None = None,
     progress: Callable[[RunOutcome], None] | None = None,
+    pid_options: dict[str, float] | None = None,
+    label: str = "default",
+    others: tuple[Side, ...] = (),
 ) -> Reproduction:
     """Run the founding paper's study (24 sine runs, 3 linear-move runs).
 
@@ -317,6 +357,13 @@ def run_paper(
         Run there instead (``workers`` is then ignored).
     progress : callable, optional
         Called with each :class:`RunOutcome` as it completes.
+    pid_options : dict, optional
+        Further arguments of :meth:`PID.for_stage` (a preset's PID design).
+    label : str
+        Name of the stage in the report and ``summary.json``.
+    others : tuple of Side
+        Further stages to run the same study on, in the same parallel map; their
+        results are the returned study's ``others``.
 
     Returns
     -------
@@ -324,41 +371,99 @@ def run_paper(
         Metrics of every run, the figure runs' signals, and what was used.
     """
     stage = Stage.default() if stage is None else stage
-    plant = stage if plant is None else plant
+    first = Side(label, stage, plant, bandwidth_hz, dict(pid_options or {}))
+    reps = run_papers(
+        (first, *others),
+        config=config,
+        adaptive=adaptive,
+        seed=seed,
+        workers=workers,
+        executor=executor,
+        progress=progress,
+    )
+    return replace(reps[0], others=tuple(reps[1:]))
+
+
+def run_papers(
+    sides: tuple[Side, ...],
+    *,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+    seed: int = 0,
+    workers: int | None = None,
+    executor: Executor | None = None,
+    progress: Callable[[RunOutcome], None] | None = None,
+) -> list[Reproduction]:
+    """The paper's study on several stages, every run in one parallel map.
+
+    Parameters
+    ----------
+    sides : tuple of Side
+        The stages (at least one).
+    config, adaptive, seed, workers, executor, progress
+        As :func:`run_paper`.
+
+    Returns
+    -------
+    list of Reproduction
+        One per side, in order (``others`` empty).
+    """
     config = ObserverConfig.paper() if config is None else config
     if adaptive is None:
         adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
     seed = check.integer("seed", seed, 0, 2**32 - 1)
-    pid, _ = build_controller(Controller.PID, stage, bandwidth_hz)
     specs = paper_runs()
+    pids, jobs, where = [], [], []
+    for n, side in enumerate(sides):
+        plant = side.stage if side.plant is None else side.plant
+        pid, _ = build_controller(
+            Controller.PID, side.stage, side.bandwidth_hz, pid_options=side.pid_options
+        )
+        pids.append(pid)
+        for i, spec in enumerate(specs):
+            where.append((n, i))
+            jobs.append(
+                (spec, side.stage, plant, side.bandwidth_hz, config, adaptive, seed,
+                 side.pid_options)
+            )  # fmt: skip
     # longest runs first, so the pool ends together
-    order = sorted(range(len(specs)), key=lambda i: -_cost(specs[i]))
+    order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][0]))
     n_workers = worker_count(workers)
     t0 = time.perf_counter()
     if executor is None and n_workers > 1 and can_fork():
         # compile (or load) the loop here once: the forked workers inherit it
+        s0 = sides[0].stage
         simulate(
-            plant,
-            sine(1e-6, 100.0, 0.002, stage.control_rate),
-            pid,
-            config.build(stage.mass, stage.force_constant, stage.control_period),
+            s0 if sides[0].plant is None else sides[0].plant,
+            sine(1e-6, 100.0, 0.002, s0.control_rate),
+            pids[0],
+            config.build(s0.mass, s0.force_constant, s0.control_period),
         )
-    jobs = [(specs[i], stage, plant, bandwidth_hz, config, adaptive, seed) for i in order]
-    done = parallel_map(_run_job, jobs, executor=executor, workers=n_workers, progress=progress)
-    outcomes: list[RunOutcome | None] = [None] * len(specs)
-    for i, outcome in zip(order, done, strict=True):
-        outcomes[i] = outcome
-    return Reproduction(
-        outcomes=[o for o in outcomes if o is not None],
-        stage=stage,
-        plant=plant,
-        pid=pid,
-        config=config,
-        adaptive=adaptive,
-        bandwidth_hz=bandwidth_hz,
-        seed=seed,
-        wall_time_s=time.perf_counter() - t0,
-    )
+    done = parallel_map(
+        _run_job, [jobs[j] for j in order], executor=executor, workers=n_workers,
+        progress=progress,
+    )  # fmt: skip
+    wall = time.perf_counter() - t0
+    outcomes: list[list[RunOutcome | None]] = [[None] * len(specs) for _ in sides]
+    for j, outcome in zip(order, done, strict=True):
+        n, i = where[j]
+        outcomes[n][i] = outcome
+    return [
+        Reproduction(
+            outcomes=[o for o in outcomes[n] if o is not None],
+            stage=side.stage,
+            plant=side.stage if side.plant is None else side.plant,
+            pid=pids[n],
+            config=config,
+            adaptive=adaptive,
+            bandwidth_hz=side.bandwidth_hz,
+            seed=seed,
+            wall_time_s=wall,
+            label=side.label,
+            pid_options=dict(side.pid_options),
+        )
+        for n, side in enumerate(sides)
+    ]
 
 
 def _cost(spec: RunSpec) -> float:
@@ -376,11 +481,14 @@ class PaperStudy:
     name : str
         Key of its result and its summary entries.
     steps : int
-        Progress steps it reports (one per run).
+        Progress steps it reports on one stage (one per run).
+    steps_per_stage : int
+        Further steps per stage of ``Setup.others``.
     """
 
     name: str = "paper"
     steps: int = len(paper_runs())
+    steps_per_stage: int = len(paper_runs())
 
     def run(self, setup: Setup) -> Reproduction:
         """Run :func:`run_paper` with the shared setup.
@@ -406,4 +514,7 @@ class PaperStudy:
             workers=setup.workers,
             executor=setup.executor,
             progress=None if step is None else (lambda o: step(o.spec.name)),
+            pid_options=dict(setup.pid_options),
+            label=setup.label,
+            others=setup.others,
         )

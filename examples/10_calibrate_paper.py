@@ -1,0 +1,70 @@
+"""Calibrate the stage and PID on the founding paper's PID-only facts (issue 14).
+
+Fits the PID bandwidth and integral action (with the nonlinear gain), the friction per
+unit mass, its pre-sliding distance and its viscous part to what the paper measured
+WITHOUT the observer (Figs. 4, 6 and 8), with scipy's differential evolution, prints the
+objective per generation and the fit of every fact, and with ``--write`` stores the
+result as the preset ``paper-calibrated`` (src/nanostage/presets/paper-calibrated.toml).
+The observer's results are then predicted, not fitted: ``nanostage reproduce``.
+
+    .venv/bin/python examples/10_calibrate_paper.py [--generations 6] [--population 6]
+        [--workers 2] [--write]
+
+About 300 evaluations of 8 short PID-only runs each (a few minutes on two cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from pathlib import Path
+
+from nanostage import presets
+from nanostage.studies.calibration import calibrate, fact_table
+
+PRESET = Path(presets.__file__).with_name("paper-calibrated.toml")
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--generations", type=int, default=6, help="DE generations (default 6)")
+    parser.add_argument("--population", type=int, default=6, help="DE popsize (default 6)")
+    parser.add_argument("--workers", type=int, default=None, help="processes (default: CPUs)")
+    parser.add_argument("--seed", type=int, default=0, help="search and noise seed (default 0)")
+    parser.add_argument("--write", action="store_true", help=f"write {PRESET.name}")
+    args = parser.parse_args(argv)
+    cal = calibrate(
+        generations=args.generations,
+        population=args.population,
+        seed=args.seed,
+        workers=args.workers,
+    )
+    print(f"\n{cal.evaluations} evaluations, {cal.wall_time_s:.0f} s")
+    print(
+        f"objective {cal.objective:.4g}: "
+        + ", ".join(f"{k} {v:.3g}" for k, v in cal.terms.items() if k != "total")
+    )
+    for name, value in cal.values.items():
+        print(f"  {name:22s} {value:.4g}")
+    print("\nfact (paper's figure)                         paper                  calibrated")
+    for fact, paper, ours in fact_table(cal.facts):
+        print(f"  {fact:44s} {paper:22s} {ours}")
+    if args.write:
+        stage, design = cal.stage_and_design()
+        pid = {"bandwidth_hz": design.bandwidth_hz, **design.options()}
+        argv_text = " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+        command = f"python examples/10_calibrate_paper.py {argv_text}".strip()
+        record = {
+            "values": cal.values,
+            "objective": cal.objective,
+            "terms": {k: v for k, v in cal.terms.items() if k != "total"},
+            "evaluations": cal.evaluations,
+        }
+        PRESET.write_text(presets.to_toml(stage, pid, command, record), encoding="utf-8")
+        print(f"\nwrote {PRESET}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,143 @@
+"""Test the hypotheses of issue 14 about the paper's PID-only results (docs/calibration.md).
+
+H1  A PID-only error flat in frequency with a large phase lag is the signature of a
+    proportional-dominated loop with weak integral action (lost motion ~ 2 F_s/(k_p k_A)):
+    80 Hz with integral ratio 100 gives about 8 % and a small rise over frequency, 33 Hz
+    with ratio 6 about 8 % but a large rise. Simulated on the default stage.
+H2  A first structural mode at 150-400 Hz limits a plain PID to 30-50 Hz. Closed-loop
+    poles of the linear loop (PID.for_stage, two-body mode seen by the interferometer,
+    first-order Pade of the loop delay), highest stable crossover by bisection.
+H3  The linear-move gain of the observer is capped by the sensor noise floor. The 10 mm
+    move, PID alone and with the velocity-scaled R, with 0.3 nm of noise and without.
+
+    .venv/bin/python examples/10_calibration_hypotheses.py [h1] [h2] [h3]
+
+About a minute on two idle cores (H3 is four 53 s runs).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from nanostage import PID, Stage
+from nanostage.parallel import parallel_map
+from nanostage.studies.calibration import PidDesign, measure_pid_facts
+from nanostage.studies.controllers import Controller
+from nanostage.studies.paper import data
+from nanostage.studies.paper.runs import RunSpec, run_one
+
+
+def h1() -> None:
+    stage = Stage.default()
+    fs = stage.friction.static_force if hasattr(stage.friction, "static_force") else 0.25
+    print("H1: PID only on the default stage (NRMSE at 0.5 Hz / 2000 nm, spread over f)")
+    for bw, ratio in ((80.0, 100.0), (33.0, 6.0), (80.0, 6.0)):
+        design = PidDesign(bw, ratio)
+        facts = measure_pid_facts(stage, design, linear_distance=1.5e-3, workers=2)
+        pid = design.build(stage)
+        lost = 2 * fs / (pid.kp * stage.force_constant) * 1e9
+        spread = ", ".join(f"{s:.2f}" for s in facts["frequency_spread"].values())
+        print(
+            f"  {bw:g} Hz, ratio {ratio:g}: NRMSE {facts['headline_nrmse_percent']:.2f} %, "
+            f"lag {facts['headline_phase_lag_deg']:.2f} deg, max/min over f {spread} "
+            f"(1000..10000 nm); 2 Fs/(kp kA) = {lost:.0f} nm"
+        )
+
+
+def _two_body(stage: Stage, f_mode: float, zeta: float = 0.02, ratio: float = 0.2):
+    """x2/F of the FlexibleMode equations (issue 10): (c s + k) / (s^2 (m1 m2 s^2 + M (c s + k)))."""
+    m = stage.mass
+    m2, m1 = ratio * m, (1 - ratio) * m
+    mu = m1 * m2 / m
+    w = 2 * math.pi * f_mode
+    k, c = w * w * mu, 2 * zeta * w * mu
+    num = np.array([c, k])
+    den = np.polymul([1.0, 0.0, 0.0], np.polyadd([m1 * m2, 0.0, 0.0], m * np.array([c, k])))
+    return num, den
+
+
+def _stable(stage: Stage, fc: float, f_mode: float | None, ratio: float, gain: float = 1.0) -> bool:
+    try:
+        pid = PID.for_stage(stage, fc, integral_ratio=ratio)
+    except ValueError:
+        return False
+    wf = 2 * math.pi * pid.derivative_cutoff_hz
+    # C(s) = kp + ki/s + kd s/(1 + s/wf) = N/D with D = s (1 + s/wf)
+    nc = np.polyadd(np.polymul([pid.kp, pid.ki], [1 / wf, 1.0]), [pid.kd, 0.0, 0.0])
+    dc = np.array([1 / wf, 1.0, 0.0])
+    tau = stage.measurement_delay / stage.sensor_rate + 0.5 * stage.control_period
+    nd, dd = np.array([-tau / 2, 1.0]), np.array([tau / 2, 1.0])  # Pade (1, 1)
+    if f_mode is None:  # the rigid body: 1 / (m s^2)
+        npl, dpl = np.array([1.0]), np.array([stage.mass, 0.0, 0.0])
+    else:
+        npl, dpl = _two_body(stage, f_mode)
+    char = np.polyadd(
+        np.polymul(np.polymul(dc, dpl), dd), gain * stage.force_constant * np.polymul(np.polymul(nc, npl), nd)
+    )
+    return bool(np.all(np.roots(char).real < 0))
+
+
+def highest_stable_crossover(
+    stage: Stage, f_mode: float | None, ratio: float = 6.0, gain: float = 1.0
+) -> float:
+    """Largest PID.for_stage crossover (Hz) whose loop, times ``gain``, is stable."""
+    lo, hi = 5.0, 500.0
+    if not _stable(stage, lo, f_mode, ratio, gain):
+        return math.nan
+    grid = np.geomspace(lo, hi, 200)
+    ok = [_stable(stage, f, f_mode, ratio, gain) for f in grid]
+    first_bad = next((i for i, v in enumerate(ok) if not v), None)
+    if first_bad is None:
+        return hi
+    lo, hi = grid[first_bad - 1], grid[first_bad]
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if _stable(stage, mid, f_mode, ratio, gain) else (lo, mid)
+    return lo
+
+
+def h2() -> None:
+    stage = Stage.default()
+    print("H2: highest stable crossover with a first mode (zeta 0.02, m2/m 0.2, x2 measured)")
+    for f_mode in (150.0, 250.0, 400.0):
+        fc = highest_stable_crossover(stage, f_mode)
+        fc6 = highest_stable_crossover(stage, f_mode, gain=2.0)
+        print(
+            f"  mode {f_mode:g} Hz: stable up to {fc:.1f} Hz ({fc / f_mode:.3f} of the mode), "
+            f"with a 6 dB gain margin up to {fc6:.1f} Hz"
+        )
+    # the check on the rigid body alone: stable over the whole 5-500 Hz grid
+    rigid = highest_stable_crossover(stage, None)
+    print(f"  no mode: stable up to {rigid:.0f} Hz (the grid's end: 500 Hz)")
+
+
+def _linear(job):
+    stage, controller = job
+    spec = RunSpec("linear", controller, 0.0, data.LINEAR_DISTANCE_M)
+    from nanostage.compensators import ObserverConfig
+
+    cfg, adapt = ObserverConfig.paper(), ObserverConfig.paper(True)
+    o = run_one(spec, stage, stage, 80.0, cfg, adapt, 0)
+    return o.nrmse_percent, o.rms_error_nm
+
+
+def h3() -> None:
+    print("H3: linear move NRMSE, PID alone / adaptive R, with and without sensor noise")
+    base = Stage.default()
+    quiet = base.replace(sensor_noise=0.0)
+    jobs = [(s, c) for s in (base, quiet) for c in (Controller.PID, Controller.PID_KF_ADAPTIVE)]
+    res = parallel_map(_linear, jobs, workers=2)
+    for name, (pid, kf) in (("0.3 nm noise", res[0:2]), ("no noise", res[2:4])):
+        print(
+            f"  {name}: PID {pid[0]:.3g} % ({pid[1]:.3g} nm rms), adaptive R {kf[0]:.3g} % "
+            f"({kf[1]:.3g} nm rms): ratio {pid[0] / kf[0]:.2f}x"
+        )
+
+
+if __name__ == "__main__":
+    chosen = sys.argv[1:] or ["h1", "h2", "h3"]
+    for name in chosen:
+        {"h1": h1, "h2": h2, "h3": h3}[name]()
