@@ -9,10 +9,13 @@ H2  A first structural mode at 150-400 Hz limits a plain PID to 30-50 Hz. Closed
     first-order Pade of the loop delay), highest stable crossover by bisection.
 H3  The linear-move gain of the observer is capped by the sensor noise floor. The 10 mm
     move, PID alone and with the velocity-scaled R, with 0.3 nm of noise and without.
+M   Why the calibrated stage misses the linear-move gain: the 10 mm move on the preset
+    paper-calibrated as calibrated and with its break-away removed (static = Coulomb).
 
-    .venv/bin/python examples/10_calibration_hypotheses.py [h1] [h2] [h3]
+    .venv/bin/python examples/10_calibration_hypotheses.py [h1] [h2] [h3] [m] [all]
 
-About a minute on two idle cores (H3 is four 53 s runs).
+Without arguments it runs H2 (closed-loop poles, a second); ``all`` runs every one (H1,
+H3 and M simulate: a few minutes on two shared cores).
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ def h1() -> None:
 
 
 def _two_body(stage: Stage, f_mode: float, zeta: float = 0.02, ratio: float = 0.2):
-    """x2/F of the FlexibleMode equations (issue 10): (c s + k) / (s^2 (m1 m2 s^2 + M (c s + k)))."""
+    """X2/F of FlexibleMode (issue 10): (c s + k) / (s^2 (m1 m2 s^2 + M (c s + k)))."""
     m = stage.mass
     m2, m1 = ratio * m, (1 - ratio) * m
     mu = m1 * m2 / m
@@ -75,7 +78,8 @@ def _stable(stage: Stage, fc: float, f_mode: float | None, ratio: float, gain: f
     else:
         npl, dpl = _two_body(stage, f_mode)
     char = np.polyadd(
-        np.polymul(np.polymul(dc, dpl), dd), gain * stage.force_constant * np.polymul(np.polymul(nc, npl), nd)
+        np.polymul(np.polymul(dc, dpl), dd),
+        gain * stage.force_constant * np.polymul(np.polymul(nc, npl), nd),
     )
     return bool(np.all(np.roots(char).real < 0))
 
@@ -137,7 +141,41 @@ def h3() -> None:
         )
 
 
+def _calibrated_linear(job):
+    from nanostage import presets
+    from nanostage.compensators import ObserverConfig
+    from nanostage.studies.calibration.search import build
+
+    static_over_coulomb, controller = job
+    _, pid = presets.load("paper-calibrated")
+    values = presets.record("paper-calibrated")["values"]
+    if static_over_coulomb is not None:
+        values = {**values, "static_over_coulomb": static_over_coulomb}
+    stage, _ = build(values)
+    options = {k: v for k, v in pid.items() if k != "bandwidth_hz"}
+    spec = RunSpec("linear", controller, 0.0, data.LINEAR_DISTANCE_M)
+    cfg, adapt = ObserverConfig.paper(), ObserverConfig.paper(True)
+    o = run_one(spec, stage, stage, pid["bandwidth_hz"], cfg, adapt, 0, options)
+    return o.nrmse_percent, o.peak_error_nm, o.peak_to_reversal_s
+
+
+def m() -> None:
+    print("M: 10 mm move on paper-calibrated, PID alone / adaptive R")
+    cases = (None, 1.0)
+    jobs = [(c, k) for c in cases for k in (Controller.PID, Controller.PID_KF_ADAPTIVE)]
+    res = parallel_map(_calibrated_linear, jobs, workers=2)
+    for i, case in enumerate(cases):
+        (pn, pp, pt), (kn, kp, _) = res[2 * i], res[2 * i + 1]
+        name = "as calibrated" if case is None else f"static = {case:g} x Coulomb"
+        print(
+            f"  {name}: PID {pn:.3g} % (peak {pp:.0f} nm, {pt:.2f} s from a start/stop), "
+            f"adaptive R {kn:.3g} % (peak {kp:.0f} nm): ratio {pn / kn:.2f}x"
+        )
+
+
 if __name__ == "__main__":
-    chosen = sys.argv[1:] or ["h1", "h2", "h3"]
+    chosen = sys.argv[1:] or ["h2"]
+    if chosen == ["all"]:
+        chosen = ["h1", "h2", "h3", "m"]
     for name in chosen:
-        {"h1": h1, "h2": h2, "h3": h3}[name]()
+        {"h1": h1, "h2": h2, "h3": h3, "m": m}[name]()

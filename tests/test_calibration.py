@@ -113,9 +113,18 @@ def test_simulate_takes_the_preset_and_refuses_it_beside_a_stage(tmp_path):
     toml = tmp_path / "stage.toml"
     Stage.default().to_toml(toml)
     proc = subprocess.run(
-        [sys.executable, "-m", "nanostage.cli", *args, "--stage", str(toml), "--out",
-         str(tmp_path / "never")],
-        capture_output=True, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "nanostage.cli",
+            *args,
+            "--stage",
+            str(toml),
+            "--out",
+            str(tmp_path / "never"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
     assert "--stage and --preset" in proc.stderr and not (tmp_path / "never").exists()

@@ -167,9 +167,18 @@ def test_plant_is_simulated_and_the_controller_built_on_the_stage(tmp_path):
     dest = tmp_path / "plant-run"
     assert (
         main(
-            ["reproduce", "--plant", str(plant_file), "--workers", "1", "--beside", "none",
-             "--out", str(dest)]
-        )  # fmt: skip
+            [
+                "reproduce",
+                "--plant",
+                str(plant_file),
+                "--workers",
+                "1",
+                "--beside",
+                "none",
+                "--out",
+                str(dest),
+            ]
+        )
         == 0
     )
     summary = json.loads((dest / "summary.json").read_text())

@@ -18,6 +18,12 @@ Objective (sum of squared log errors, each fact weighted 1):
   (Fig. 4, "significant phase shift"), and ``(t / 0.5 s - 1)^2`` if the linear-move peak
   lies more than 0.5 s from a start or stop of the motion (Fig. 8).
 
+The free parameters (:data:`PARAMETERS`, bounds argued in docs/calibration.md) are the
+PID's crossover, integral ratio and nonlinear gain and width; the GMS friction's Coulomb
+force per unit mass, pre-sliding distance, viscous coefficient per unit mass and static
+over Coulomb ratio; the first structural mode's frequency and the command delay. The mass,
+force constant, sensor and rates stay the default stage's.
+
 To stay cheap the search runs 7 of the 12 sines (0.5 and 1.5 Hz at 1000, 2000 and
 10000 nm, 1 Hz at 2000 nm) and the move shortened to 1.5 mm (it still reaches the
 0.4 mm/s cruise, so its starts and stops are the paper's); :func:`calibrate` then
@@ -36,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from ...friction import GMS
+from ...mode import FlexibleMode
 from ...parallel import parallel_map, worker_count
 from ...stage import Stage
 from . import facts as fx
@@ -51,6 +58,8 @@ PARAMETERS: tuple[tuple[str, float, float, bool], ...] = (
     ("presliding_distance", 0.5e-6, 30e-6, True),  # m
     ("viscous_per_mass", 0.1, 100.0, True),  # N s/(m kg)
     ("static_over_coulomb", 1.0, 3.0, False),
+    ("mode_frequency", 150.0, 1000.0, True),  # Hz, FlexibleMode(damping 0.02, m2/m 0.2)
+    ("command_delay", 0.0, 3.0, False),  # control periods, rounded
 )
 #: sines of the search: (Hz, m)
 SEARCH_SINES = (
@@ -90,7 +99,9 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
     -------
     stage : Stage
         ``base`` with the calibrated GMS friction (16 elements and ``vs = 0.1 mm/s`` as
-        the default's).
+        the default's), the first structural mode (:class:`~nanostage.FlexibleMode`,
+        damping 0.02 and mass ratio 0.2, the interface's defaults) and the command delay
+        (rounded to whole control periods).
     design : PidDesign
         The PID design (phase margin 45 deg).
     """
@@ -111,7 +122,12 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
         nonlinear_gain=values["nonlinear_gain"],
         nonlinear_width=values["nonlinear_width"],
     )
-    return base.replace(friction=friction), design
+    stage = base.replace(
+        friction=friction,
+        mode=FlexibleMode(values["mode_frequency"]),
+        command_delay=round(values["command_delay"]),
+    )
+    return stage, design
 
 
 def objective_terms(grid: dict, lag_deg: float, peak_nm: float, to_reversal_s: float) -> dict:
@@ -240,7 +256,7 @@ class Calibration:
 def calibrate(
     *,
     generations: int = 6,
-    population: int = 6,
+    population: int = 3,
     seed: int = 0,
     workers: int | None = None,
     log: Callable[[str], None] | None = print,

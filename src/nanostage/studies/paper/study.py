@@ -423,9 +423,17 @@ def run_papers(
         for i, spec in enumerate(specs):
             where.append((n, i))
             jobs.append(
-                (spec, side.stage, plant, side.bandwidth_hz, config, adaptive, seed,
-                 side.pid_options)
-            )  # fmt: skip
+                (
+                    spec,
+                    side.stage,
+                    plant,
+                    side.bandwidth_hz,
+                    config,
+                    adaptive,
+                    seed,
+                    side.pid_options,
+                )
+            )
     # longest runs first, so the pool ends together
     order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][0]))
     n_workers = worker_count(workers)
@@ -440,9 +448,12 @@ def run_papers(
             config.build(s0.mass, s0.force_constant, s0.control_period),
         )
     done = parallel_map(
-        _run_job, [jobs[j] for j in order], executor=executor, workers=n_workers,
+        _run_job,
+        [jobs[j] for j in order],
+        executor=executor,
+        workers=n_workers,
         progress=progress,
-    )  # fmt: skip
+    )
     wall = time.perf_counter() - t0
     outcomes: list[list[RunOutcome | None]] = [[None] * len(specs) for _ in sides]
     for j, outcome in zip(order, done, strict=True):
