@@ -28,12 +28,13 @@ if TYPE_CHECKING:  # pragma: no cover
     from ...sim import SimulationResult
 
 NM = 1e9  # m -> nm
+MM = 1e3  # m -> mm
 MN = 1e3  # N -> mN
 
 #: figure name -> caption (the HTML report shows these under the images)
 CAPTIONS: dict[str, str] = {
     "fig03_trajectory": (
-        "Counterpart of Fig. 3: the jerk-limited linear move, 10,000,000 nm out and back "
+        "Counterpart of Fig. 3: the jerk-limited linear move, 10 mm (10,000,000 nm) out and back "
         "with rests: reference position, velocity and acceleration."
     ),
     "fig04_sine_pid": (
@@ -45,10 +46,13 @@ CAPTIONS: dict[str, str] = {
         "Counterpart of Fig. 5: PID with the friction observer (constant R) on the same sine, "
         "error axis as in Fig. 4."
     ),
-    "fig06_nrmse_pid": "Counterpart of Fig. 6: NRMSE of the PID alone over the sine amplitude.",
+    "fig06_nrmse_pid": (
+        "Counterpart of Fig. 6: NRMSE of the PID alone over the sine amplitude; the star is "
+        "the paper's value at 0.5 Hz / 2000 nm."
+    ),
     "fig07_nrmse_kf": (
         "Counterpart of Fig. 7: NRMSE of the PID with the observer (constant R) over the "
-        "sine amplitude."
+        "sine amplitude; the star is the paper's value at 0.5 Hz / 2000 nm."
     ),
     "fig08_linear_pid": (
         "Counterpart of Fig. 8: tracking error of the linear move, PID alone; the reference "
@@ -73,6 +77,9 @@ CAPTIONS: dict[str, str] = {
 
 FIGURE_NAMES = tuple(CAPTIONS)
 
+
+#: the amplitude (nm) of the paper's headline sine (Figs. 4-7)
+HEAD_AMPLITUDE_NM = 2000.0
 
 _LABELS = {
     Controller.PID: "PID alone",
@@ -146,18 +153,20 @@ def fig_trajectory(traj: Trajectory, path: Path) -> Path:
     """
     fig, axes = new_figure((8, 6.5), 3, 1, sharex=True)
     ax_x, ax_v, ax_a = axes[:, 0]
-    ax_x.plot(*envelope(traj.t, traj.position * NM), lw=1.2)
-    ax_x.set_ylabel("position (nm)")
-    ax_v.plot(*envelope(traj.t, traj.velocity * NM), lw=1.2, color="C1")
-    ax_v.set_ylabel("velocity (nm/s)")
-    ax_a.plot(*envelope(traj.t, traj.acceleration * NM), lw=1.2, color="C2")
-    ax_a.set_ylabel("acceleration (nm/s$^2$)")
+    # a 10 mm move reads in mm, mm/s and mm/s^2 (in nm it needs a 1e7 axis multiplier)
+    ax_x.plot(*envelope(traj.t, traj.position * MM), lw=1.2)
+    ax_x.set_ylabel("position (mm)")
+    ax_v.plot(*envelope(traj.t, traj.velocity * MM), lw=1.2, color="C1")
+    ax_v.set_ylabel("velocity (mm/s)")
+    ax_a.plot(*envelope(traj.t, traj.acceleration * MM), lw=1.2, color="C2")
+    ax_a.set_ylabel("acceleration (mm/s$^2$)")
     ax_a.set_xlabel("time (s)")
     for ax in axes[:, 0]:
         ax.grid(alpha=0.3)
     ax_x.set_title(
-        f"Fig. 3 - linear move: {traj.position.max() * NM:,.0f} nm and back, "
-        f"{traj.velocity.max() * NM:,.0f} nm/s cruise"
+        f"Fig. 3 - linear move: {traj.position.max() * MM:g} mm and back, "
+        f"{traj.velocity.max() * MM:g} mm/s cruise",
+        fontsize=10,
     )
     return save_png(fig, path)
 
@@ -204,7 +213,11 @@ def fig_sine(o: RunOutcome, number: int, ylim: float, path: Path) -> Path:
 
 
 def fig_nrmse(
-    sine_rows: Sequence[dict[str, Any]], controller: str, number: int, path: Path
+    sine_rows: Sequence[dict[str, Any]],
+    controller: str,
+    number: int,
+    path: Path,
+    paper_value: float | None = None,
 ) -> Path:
     """NRMSE over the amplitude, one curve per frequency (Figs. 6 and 7).
 
@@ -218,15 +231,20 @@ def fig_nrmse(
         The paper's figure number (for the title).
     path : pathlib.Path
         Destination PNG.
+    paper_value : float, optional
+        The paper's NRMSE (%) at 0.5 Hz / 2000 nm, drawn as a star beside ours.
 
     Returns
     -------
     pathlib.Path
         The file written.
     """
+    from matplotlib.ticker import FixedLocator, NullFormatter, StrMethodFormatter
+
     rows = [r for r in sine_rows if r["controller"] == controller]
     freqs = sorted({r["frequency_hz"] for r in rows})
-    fig, axes = new_figure((7, 4.5), 1, 1)
+    amps = sorted({float(r["amplitude_nm"]) for r in rows})
+    fig, axes = new_figure((7, 4.8), 1, 1)
     ax = axes[0, 0]
     for i, f in enumerate(freqs):
         pts = sorted(
@@ -234,7 +252,27 @@ def fig_nrmse(
         )
         a, n = np.array(pts).T
         ax.plot(a, n, "o-", color=f"C{i}", label=f"{f:g} Hz")
+    if paper_value is not None:
+        ax.plot(
+            [HEAD_AMPLITUDE_NM],
+            [paper_value],
+            "*",
+            ms=14,
+            color="k",
+            label=f"paper, 0.5 Hz / 2000 nm: {paper_value:g} %",
+        )
+        ax.annotate(
+            f"paper {paper_value:g} %",
+            (HEAD_AMPLITUDE_NM, paper_value),
+            xytext=(8, -4),
+            textcoords="offset points",
+            fontsize=8,
+        )
     ax.set_xscale("log")
+    # the grid's own amplitudes as ticks, written out: 1000, 2000, 5000, 10000
+    ax.xaxis.set_major_locator(FixedLocator(amps))
+    ax.xaxis.set_major_formatter(StrMethodFormatter("{x:.0f}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel("amplitude (nm)")
     ax.set_ylabel("NRMSE (%)")
     ax.set_ylim(bottom=0)
@@ -244,9 +282,11 @@ def fig_nrmse(
     head = [
         r["nrmse_percent"]
         for r in rows
-        if np.isclose(r["frequency_hz"], 0.5) and np.isclose(r["amplitude_nm"], 2000.0)
+        if np.isclose(r["frequency_hz"], 0.5) and np.isclose(r["amplitude_nm"], HEAD_AMPLITUDE_NM)
     ]
-    suffix = f" (0.5 Hz / 2000 nm: {_nrmse_text(head[0])})" if head else ""
+    suffix = f"\n0.5 Hz / 2000 nm: {_nrmse_text(head[0])}" if head else ""
+    if head and paper_value is not None:
+        suffix += f" (paper {paper_value:g} %)"
     ax.set_title(f"Fig. {number} - {label}: NRMSE over amplitude{suffix}", fontsize=10)
     return save_png(fig, path)
 
@@ -347,7 +387,9 @@ def fig_friction_linear(outcomes: Sequence[RunOutcome], path: Path) -> Path:
     pathlib.Path
         The file written.
     """
-    fig, axes = new_figure((12, 5.5), 2, 2, sharex=True, sharey="row")
+    fig, axes = new_figure((12, 6.0), 2, 2, sharex=True, sharey="row")
+    # room for the suptitle above the panel titles
+    fig.subplots_adjust(top=1.0 - 0.8 / 6.0)
     for col, o in enumerate(outcomes):
         _friction_panels(axes[0, col], axes[1, col], o.result)
         axes[0, col].set_title(
@@ -356,8 +398,18 @@ def fig_friction_linear(outcomes: Sequence[RunOutcome], path: Path) -> Path:
         )
     axes[0, 1].set_ylabel("")
     axes[1, 1].set_ylabel("")
-    fig.suptitle("Fig. 12 - friction force and its estimate on the linear move")
+    fig.suptitle("Fig. 12 - friction force and its estimate on the linear move", y=0.995)
     return save_png(fig, path)
+
+
+def _paper_value(key: str) -> float | None:
+    """The paper's reported number under ``key`` in PAPER_RESULTS (None if absent)."""
+    from .data import PAPER_RESULTS
+
+    for result in PAPER_RESULTS:
+        if result.key == key:
+            return result.value
+    return None
 
 
 def _draw(job: tuple[Callable[..., Path], tuple]) -> Path:
@@ -417,8 +469,14 @@ def save_paper_figures(
             fig_sine,
             (sines[Controller.PID_KF], 5, sine_lim, dest("fig05_sine_kf")),
         ),
-        "fig06_nrmse_pid": (fig_nrmse, (rows, Controller.PID, 6, dest("fig06_nrmse_pid"))),
-        "fig07_nrmse_kf": (fig_nrmse, (rows, Controller.PID_KF, 7, dest("fig07_nrmse_kf"))),
+        "fig06_nrmse_pid": (
+            fig_nrmse,
+            (rows, Controller.PID, 6, dest("fig06_nrmse_pid"), _paper_value("sine_pid")),
+        ),
+        "fig07_nrmse_kf": (
+            fig_nrmse,
+            (rows, Controller.PID_KF, 7, dest("fig07_nrmse_kf"), _paper_value("sine_kf")),
+        ),
     }
     for number, (name, controller) in enumerate(
         (
