@@ -163,7 +163,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         summary["trace_rate_hz"] = None if trace_name is None else run.trace_rate
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
         fig = run.plot()
-        fig.axes[0].set_title(f"{label}, PID" + ("" if observer is None else f" + {args.observer}"))
+        # the plot's own title is the NRMSE over the metric window: the run's name above it
+        head = f"{label}, PID" + ("" if observer is None else f" + observer ({args.observer})")
+        fig.axes[0].set_title(f"{head}\n{fig.axes[0].get_title()}".strip(), fontsize=10)
         fig.savefig(out / "tracking.png", dpi=110)
         plt.close(fig)
     nrmse = summary["nrmse_percent"]
@@ -174,8 +176,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     tracking = {True: "yes", False: "NO", None: "n/a"}[run.tracking]
     print(
         f"{label}, observer {args.observer}: NRMSE {nrmse_text} (from t = {start:g} s), "
-        f"rms {summary['rms_error_nm']:.2f} nm, peak {summary['peak_error_nm']:.2f} nm, "
-        f"stable {run.stable}{' (' + run.reason + ')' if run.reason else ''}, "
+        f"rms {summary['rms_error_nm']:.3g} nm, peak {summary['peak_error_nm']:.3g} nm, "
+        f"stable {'yes' if run.stable else 'NO'}{' (' + run.reason + ')' if run.reason else ''}, "
         f"limit cycle {cycle}, tracking {tracking}"
     )
     files = ["summary.json"] + ([] if trace_name is None else [trace_name]) + ["tracking.png"]

@@ -44,6 +44,10 @@ def envelope(t, y, max_points: int = 4000):
 def plot_tracking(result, axes=None):
     """Reference and measured position over time, and the tracking error below.
 
+    The part before ``result.metric_start`` (the start-up the metrics leave out) is
+    shaded, the error axis is scaled to the metric window and the title gives the NRMSE
+    over it.
+
     Parameters
     ----------
     result : SimulationResult
@@ -60,10 +64,57 @@ def plot_tracking(result, axes=None):
         name: envelope(result.t, getattr(result, name))
         for name in ("reference", "measured_position", "error")
     }
-    return draw_tracking(signals, result.metadata.get("label", ""), axes)
+    start = float(result.metric_start)
+    try:
+        nrmse = float(result.nrmse(start=start))
+    except ValueError:
+        nrmse = None
+    return draw_tracking(
+        signals, result.metadata.get("label", ""), axes, metric_start=start, nrmse_percent=nrmse
+    )
 
 
-def draw_tracking(signals, title: str = "", axes=None):
+def nrmse_text(value: float | None) -> str:
+    """An NRMSE (%) in three significant digits: ``"0.587 %"``, ``"1.3e-05 %"``.
+
+    Parameters
+    ----------
+    value : float or None
+        The NRMSE in percent.
+
+    Returns
+    -------
+    str
+        The text, ``"n/a"`` for None or a non-finite value.
+    """
+    import math
+
+    if value is None or not math.isfinite(value):
+        return "n/a"
+    return f"{value:.3g} %"
+
+
+def _window_limit(t, e, start: float) -> float | None:
+    """1.1 x the largest |error| at ``t >= start`` (None if there is none)."""
+    import numpy as np
+
+    t = np.asarray(t)
+    e = np.asarray(e)
+    w = (t >= start) & np.isfinite(e)
+    if not np.any(w):
+        return None
+    peak = float(np.abs(e[w]).max())
+    return 1.1 * peak if peak > 0 else None
+
+
+def draw_tracking(
+    signals,
+    title: str = "",
+    axes=None,
+    *,
+    metric_start: float = 0.0,
+    nrmse_percent: float | None = None,
+):
     """Draw the tracking plot from ``(t, value)`` pairs already thinned for plotting.
 
     Parameters
@@ -72,9 +123,14 @@ def draw_tracking(signals, title: str = "", axes=None):
         ``reference``, ``measured_position`` and ``error`` to ``(t, value)`` in s and m
         (e.g. :func:`envelope` of each, or a streamed run's envelope).
     title : str
-        Title of the upper axes ("" for none).
+        Title of the upper axes ("" for none); the NRMSE is appended when given.
     axes : sequence of matplotlib.axes.Axes, optional
         Two axes to draw into; a new figure if omitted.
+    metric_start : float
+        Start of the metric window (s): the time before it is shaded and the error axis
+        is scaled to the error after it (a start-up spike would flatten the rest).
+    nrmse_percent : float, optional
+        The NRMSE over the metric window, shown in the title.
 
     Returns
     -------
@@ -100,6 +156,26 @@ def draw_tracking(signals, title: str = "", axes=None):
     ax_e.set_ylabel("error (nm)")
     ax_e.set_xlabel("time (s)")
     ax_e.grid(alpha=0.3)
+    if metric_start > 0 and len(t):
+        for ax in (ax_x, ax_e):
+            ax.axvspan(float(t[0]), metric_start, color="0.88", zorder=0, lw=0)
+            ax.axvline(metric_start, color="0.4", lw=0.8, ls=":")
+        ax_e.text(
+            metric_start,
+            0.95,
+            f"  metric window from {metric_start:g} s (start-up shaded)",
+            transform=ax_e.get_xaxis_transform(),
+            va="top",
+            fontsize=8,
+            color="0.3",
+        )
+        limit = _window_limit(t, e * 1e9, metric_start)
+        if limit is not None:
+            ax_e.set_ylim(-limit, limit)
+        ax_e.set_xlim(float(t[0]), float(t[-1]))
+    if nrmse_percent is not None:
+        where = f" from t = {metric_start:g} s" if metric_start > 0 else ""
+        title = (title + "\n" if title else "") + f"NRMSE {nrmse_text(nrmse_percent)}{where}"
     if title:
-        ax_x.set_title(title)
+        ax_x.set_title(title, fontsize=10)
     return fig

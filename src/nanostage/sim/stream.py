@@ -255,7 +255,14 @@ class StreamedRun:
         """
         from .plot import draw_tracking
 
-        return draw_tracking(self.envelope, self.metadata.get("label", ""), axes)
+        v = self.verdicts
+        return draw_tracking(
+            self.envelope,
+            self.metadata.get("label", ""),
+            axes,
+            metric_start=v.start,
+            nrmse_percent=v.nrmse_percent,
+        )
 
 
 def simulate_to(

@@ -19,7 +19,7 @@ import numpy as np
 
 from ...parallel import parallel_map
 from ...report.plotting import new_figure, save_png
-from ...sim.plot import envelope, plot_tracking
+from ...sim.plot import draw_tracking, envelope
 from ...trajectory import Trajectory
 from ..controllers import Controller
 from .runs import RunOutcome, StudyView, linear_move, metric_start
@@ -194,20 +194,13 @@ def fig_sine(o: RunOutcome, number: int, ylim: float, path: Path) -> Path:
     start = metric_start(o.spec)
     fig, axes = new_figure((8, 5.5), 2, 1, sharex=True)
     ax_x, ax_e = axes[:, 0]
-    plot_tracking(res, (ax_x, ax_e))
+    signals = {
+        name: envelope(res.t, getattr(res, name))
+        for name in ("reference", "measured_position", "error")
+    }
+    draw_tracking(signals, axes=(ax_x, ax_e), metric_start=start)
+    # shared with the other sine figure, so the observer's reduction shows
     ax_e.set_ylim(-ylim, ylim)
-    ax_e.set_xlim(res.t[0], res.t[-1])
-    for ax in (ax_x, ax_e):
-        _mark_window(ax, start)
-    ax_e.text(
-        start,
-        0.95,
-        f"  metric window from {start:g} s",
-        transform=ax_e.get_xaxis_transform(),
-        va="top",
-        fontsize=8,
-        color="0.3",
-    )
     ax_x.set_title(f"Fig. {number} - {_case(o)}: {_nrmse_text(o.nrmse_percent)}")
     return save_png(fig, path)
 
