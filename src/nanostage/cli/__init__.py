@@ -34,6 +34,23 @@ __all__ = [
     "run",
 ]
 
+#: what ``nanostage --help`` opens with
+DESCRIPTION = (
+    "nanostage: precision motion control of friction-dominated positioning stages.\n\n"
+    "Simulates one axis of a nanopositioning stage (voice-coil drive, ball-bearing guides,\n"
+    "laser interferometer) under PID control with and without a Kalman friction observer,\n"
+    "reproduces the founding paper's study, tunes the observer, and estimates and\n"
+    "identifies friction from measured logs. Lengths in nm on the command line, SI in files."
+)
+#: what it closes with
+EPILOG = (
+    "examples:\n"
+    "  nanostage simulate --observer kalman          # one run: summary.json, trace, plot\n"
+    "  nanostage reproduce --out reproduction        # the paper's study and report.html\n"
+    "  nanostage identify log.csv --position-unit nm # mass and friction from a log\n"
+    "  nanostage CMD --help                          # every option of CMD, with defaults"
+)
+
 #: exit statuses of a run ended by a signal: 128 + the signal's number, as a shell reports
 EXIT_SIGINT = 128 + signal.SIGINT
 EXIT_SIGTERM = 128 + signal.SIGTERM
@@ -52,7 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .._version import __version__
     from ._common import Parser
 
-    parser = Parser(prog="nanostage", description=__doc__.splitlines()[0])
+    parser = Parser(prog="nanostage", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"nanostage {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for name in COMMANDS:

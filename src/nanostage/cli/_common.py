@@ -1,9 +1,17 @@
-"""Shared pieces of the command line: one-line errors, argparse types, exit codes."""
+"""Shared pieces of the command line: one-line errors, argparse types, exit codes, help.
+
+Every subcommand registers itself with :func:`add_command` (a description and at least
+one example, shown by ``nanostage CMD --help``) and gives every option a help text with
+its unit; :class:`HelpFormatter` appends each option's default, so ``--help`` always shows
+it (``tests/test_cli.py`` walks every subcommand and holds each option to this).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
+from collections.abc import Sequence
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -28,6 +36,126 @@ class _AnyNumber:
         return True
 
 
+def show_default(value) -> str:
+    """A default as ``--help`` shows it: ``10000000`` not ``10000000.0``, ``off`` for False.
+
+    Parameters
+    ----------
+    value : object
+        The option's default.
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    if value is False:
+        return "off"
+    if value is True:
+        return "on"
+    if isinstance(value, float) and math.isfinite(value):
+        return f"{value:.10g}" if abs(value) < 1e15 else f"{value:g}"
+    return str(value)
+
+
+_SAYS_DEFAULT = re.compile(r"\(default\b|\bdefault:|\bdefault \d", re.IGNORECASE)
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's and examples' line breaks; appends each option's default.
+
+    An option whose help already says its default (the word "default") is left as it is:
+    that is how an option without a fixed default (``None``) says what happens without it.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if not action.option_strings or action.default is argparse.SUPPRESS:
+            return text
+        if _SAYS_DEFAULT.search(text) or action.default is None:
+            return text
+        shown = show_default(action.default).replace("%", "%%")
+        return f"{text} (default: {shown})"
+
+
+def add_command(
+    sub,
+    name: str,
+    *,
+    help: str,
+    description: str,
+    examples: Sequence[str],
+) -> argparse.ArgumentParser:
+    """Register a subcommand with a one-line help, a description and examples.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommand registry of the main parser.
+    name : str
+        The subcommand (``nanostage NAME``).
+    help : str
+        One line for ``nanostage --help``.
+    description : str
+        What it does and writes, for ``nanostage NAME --help``.
+    examples : sequence of str
+        Command lines (each optionally followed by ``  # what it does``); at least one.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser (a :class:`Parser` with :class:`HelpFormatter`).
+    """
+    if not examples:
+        raise ValueError(f"subcommand {name!r}: give at least one example")
+    epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog,
+        formatter_class=HelpFormatter,
+    )
+
+
+def add_seed(parser: argparse.ArgumentParser) -> None:
+    """The ``--seed`` option every simulating command has.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    parser.add_argument(
+        "--seed",
+        type=number(0, 2**32 - 1, integer=True),
+        default=0,
+        help="noise seed, an integer in [0, 2^32 - 1]: the same seed gives the same results",
+    )
+
+
+def add_out(parser: argparse.ArgumentParser, default: str, what: str) -> None:
+    """The ``--out`` option: the output folder, new or written by an earlier run.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    default : str
+        The folder used without ``--out`` (relative to the working directory).
+    what : str
+        What is written there, for the help text.
+    """
+    parser.add_argument(
+        "--out",
+        type=out_dir,
+        default=Path(default),
+        metavar="DIR",
+        help=f"output folder for {what}; must be new, empty or written by an earlier run "
+        "(it is replaced whole)",
+    )
+
+
 class Parser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors raise :class:`UsageError` (no usage block).
 
@@ -36,6 +164,7 @@ class Parser(argparse.ArgumentParser):
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
         # no option of nanostage looks like a number, so this is safe
         self._negative_number_matcher = _AnyNumber()

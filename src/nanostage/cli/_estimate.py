@@ -15,7 +15,7 @@ from pathlib import Path
 
 from ..io.logs import FORCE_SCALE_RANGE
 from ..stage import FORCE_CONSTANT_RANGE, MASS_RANGE
-from ._common import UsageError, existing_file, number, out_dir
+from ._common import UsageError, add_command, add_out, existing_file, number
 
 FORMATS = ("auto", "csv", "mat", "parquet")
 
@@ -162,17 +162,35 @@ def add_log_arguments(parser: argparse.ArgumentParser, *, positional: bool = Tru
     drive = g.add_mutually_exclusive_group()
     drive.add_argument("--force-column", help="drive force column (default: force)")
     drive.add_argument("--current-column", help="motor current column (default: current)")
-    g.add_argument("--reference-column", help="reference position column (optional)")
-    g.add_argument("--time-unit", choices=list(TIME_UNITS), default="s")
-    g.add_argument("--position-unit", choices=list(POSITION_UNITS), default="m")
-    g.add_argument("--force-unit", choices=list(FORCE_UNITS), default="N")
-    g.add_argument("--current-unit", choices=list(CURRENT_UNITS), default="A")
+    g.add_argument("--reference-column", help="reference position column (default: none, not read)")
+    g.add_argument(
+        "--time-unit", choices=list(TIME_UNITS), default="s", help="unit of the time column"
+    )
+    g.add_argument(
+        "--position-unit",
+        choices=list(POSITION_UNITS),
+        default="m",
+        help="unit of the position and reference columns",
+    )
+    g.add_argument(
+        "--force-unit",
+        choices=list(FORCE_UNITS),
+        default="N",
+        help="unit of the force column (after --force-scale)",
+    )
+    g.add_argument(
+        "--current-unit",
+        choices=list(CURRENT_UNITS),
+        default="A",
+        help="unit of the current column",
+    )
     g.add_argument(
         "--force-scale",
         type=_scale,
         default=None,
         help="gain applied to the force column, e.g. a drive gain in N/V (EMPS: 35.15), or "
-        "the name of a scalar variable of a .mat file holding it (EMPS: gtau); default 1",
+        "the name of a scalar variable of a .mat file holding it (EMPS: gtau) (default: 1; "
+        "a log in volts without it gives forces, and a mass, off by the drive gain)",
     )
     g.add_argument(
         "--time-tolerance",
@@ -286,9 +304,22 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "estimate",
         help="velocity and friction over a measured log: Kalman observer and RTS smoother",
+        description=(
+            "Runs the Kalman friction observer over a measured log (CSV, MATLAB .mat or\n"
+            "Parquet; columns and units as declared) and the Rauch-Tung-Striebel smoother\n"
+            "over the same model. Writes estimate.csv (velocity and friction per sample),\n"
+            "summary.json, observer.toml and plots of friction against velocity, against\n"
+            "displacement around reversals (pre-sliding) and over time."
+        ),
+        examples=[
+            "nanostage estimate log.csv --mass 10 --position-unit nm --out est",
+            "nanostage estimate DATA_EMPS.mat --mass 95.1 --time-column t --position-column qm "
+            "--force-column vir --force-scale gtau",
+        ],
     )
     add_log_arguments(p)
     p.add_argument("--mass", type=mass_kg, required=True, help="moving mass (kg)")
@@ -296,7 +327,7 @@ def add_parser(sub) -> None:
         "--force-constant",
         type=force_constant_n_per_a,
         default=None,
-        help="motor force constant (N/A), for a current log",
+        help="motor force constant (N/A) (default: none; needed with --current-column)",
     )
     p.add_argument(
         "--observer-config",
@@ -304,5 +335,5 @@ def add_parser(sub) -> None:
         default=None,
         help="observer.toml (default: tuning derived from the log)",
     )
-    p.add_argument("--out", type=out_dir, default=Path("estimate-output"))
+    add_out(p, "estimate-output", "estimate.csv, summary.json, observer.toml and the plots")
     p.set_defaults(func=_cmd_estimate)

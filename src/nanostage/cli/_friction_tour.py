@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from ._common import out_dir
+from ._common import add_command, add_out
 
 
 def _cmd_friction_tour(args: argparse.Namespace) -> int:
@@ -24,8 +23,18 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    tour = sub.add_parser(
-        "friction-tour", help="steady-state curves and pre-sliding hysteresis of every model"
+    tour = add_command(
+        sub,
+        "friction-tour",
+        help="steady-state curves and pre-sliding hysteresis of every model",
+        description=(
+            "Draws every friction model of nanostage side by side on the default stage's\n"
+            "parameters: the steady-state friction against velocity (Coulomb, Stribeck and\n"
+            "the dynamic models' sliding curves) and the pre-sliding hysteresis of the\n"
+            "dynamic ones (Dahl, LuGre, elasto-plastic, GMS) at velocity reversals. Writes\n"
+            "friction_models.png and summary.json; nothing is simulated in closed loop."
+        ),
+        examples=["nanostage friction-tour --out friction-tour"],
     )
-    tour.add_argument("--out", type=out_dir, default=Path("friction-tour"))
+    add_out(tour, "friction-tour", "friction_models.png and summary.json")
     tour.set_defaults(func=_cmd_friction_tour)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import UsageError, existing_file, number, out_dir
+from ._common import UsageError, add_command, add_out, existing_file, number
 from ._estimate import (
     about,
     add_log_arguments,
@@ -152,9 +152,24 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    p = sub.add_parser(
+    p = add_command(
+        sub,
         "identify",
         help="mass and friction (Coulomb-viscous, Stribeck, LuGre, GMS) from a measured log",
+        description=(
+            "Fits mass, Coulomb and viscous friction and a force offset to a measured log by\n"
+            "inverse-dynamic least squares (IDIM-LS), then Stribeck, LuGre and GMS parameters\n"
+            "to the friction the observer and smoother estimate, with standard errors and fit\n"
+            "quality; checks the values for plausibility (a unit error shows as an implausible\n"
+            "mass). Writes identification.json, a stage.toml that simulate and reproduce read,\n"
+            "observer.toml, the figures and report.html; with --validate or --validate-split\n"
+            "also the identified model's error on held-out data."
+        ),
+        examples=[
+            "nanostage identify DATA_EMPS.mat --time-column t --position-column qm "
+            "--force-column vir --force-scale gtau --validate-split 0.5",
+            "nanostage identify log.csv --position-unit nm --model lugre --out ident",
+        ],
     )
     add_log_arguments(p)
     p.add_argument(
@@ -167,7 +182,7 @@ def add_parser(sub) -> None:
         "--force-constant",
         type=force_constant_n_per_a,
         default=None,
-        help="motor force constant (N/A), for a current log",
+        help="motor force constant (N/A) (default: none; needed with --current-column)",
     )
     p.add_argument(
         "--cutoff-hz",
@@ -200,14 +215,14 @@ def add_parser(sub) -> None:
         type=existing_file,
         metavar="LOG2",
         default=None,
-        help="cross-validate on a second log (same columns and units)",
+        help="cross-validate on a second log, same columns and units (default: none)",
     )
     val.add_argument(
         "--validate-split",
         type=open_fraction,
         default=None,
         metavar="FRACTION",
-        help="identify on the first FRACTION of LOG, validate on the rest",
+        help="identify on the first FRACTION of LOG, validate on the rest (default: no validation)",
     )
-    p.add_argument("--out", type=out_dir, default=Path("identify-output"))
+    add_out(p, "identify-output", "identification.json, stage.toml, the figures and report")
     p.set_defaults(func=_cmd_identify)

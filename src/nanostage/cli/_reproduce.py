@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import Progress, existing_file, load_stages, number, out_dir
+from ._common import Progress, add_command, add_out, add_seed, existing_file, load_stages, number
 
 
 def load_configs(path: Path | None):
@@ -87,7 +87,23 @@ def add_parser(sub) -> None:
     """
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    rep = sub.add_parser("reproduce", help="the founding paper's study: tables, figures, report")
+    rep = add_command(
+        sub,
+        "reproduce",
+        help="the founding paper's study: tables, figures, report",
+        description=(
+            "Runs the founding paper's whole study on the stage: 12 sines (0.5, 1, 1.5 Hz x\n"
+            "1000 to 10000 nm) with the PID alone and with the observer, the 10 mm linear move\n"
+            "with each controller, and the constant-R study at speed. Writes sine_nrmse.csv,\n"
+            "linear.csv, the counterparts of the paper's Figs. 3-12, summary.json and\n"
+            "report.html (one offline file: every result beside the paper's, with a verdict)."
+        ),
+        examples=[
+            "nanostage reproduce                       # default stage, all CPUs, ./reproduction",
+            "nanostage reproduce --stage my_stage.toml --bandwidth-hz 120 --out my-study",
+            "nanostage reproduce --observer-config tuning/observer.toml --workers 2",
+        ],
+    )
     rep.add_argument(
         "--stage",
         type=existing_file,
@@ -100,20 +116,20 @@ def add_parser(sub) -> None:
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`); default: the paper's Q, R",
+        help="observer.toml (from `nanostage tune`) (default: the paper's Q, R)",
     )
     rep.add_argument(
         "--bandwidth-hz",
         type=number(0, 625, low_open=True),
         default=DEFAULT_BANDWIDTH_HZ,
-        help="PID crossover (Hz)",
+        help="PID crossover (Hz), within the stage's reachable range",
     )
-    rep.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
+    add_seed(rep)
     rep.add_argument(
         "--workers",
         type=number(1, 64, integer=True),
         default=None,
-        help="processes (default: the CPU count)",
+        help="worker processes, 1 to 64 (default: the CPU count)",
     )
-    rep.add_argument("--out", type=out_dir, default=Path("reproduction"))
+    add_out(rep, "reproduction", "the tables, figures, summary.json and report.html")
     rep.set_defaults(func=_cmd_reproduce)

@@ -12,10 +12,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from pathlib import Path
 from typing import Any
 
-from ._common import NM, UsageError, existing_file, load_stages, number, out_dir
+from ._common import (
+    NM,
+    UsageError,
+    add_command,
+    add_out,
+    add_seed,
+    existing_file,
+    load_stages,
+    number,
+)
 
 #: shortest amplitude or distance (nm): below it a reference's variance underflows the
 #: NRMSE (paper eq. 8) and no interferometer resolves it
@@ -195,29 +203,75 @@ def add_parser(sub) -> None:
     """
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    sim = sub.add_parser("simulate", help="closed-loop run: PID with or without the observer")
+    sim = add_command(
+        sub,
+        "simulate",
+        help="closed-loop run: PID with or without the observer",
+        description=(
+            "One closed-loop run of the stage: a sine or a jerk-limited linear move, tracked by\n"
+            "a PID with or without the Kalman friction observer fed forward. Writes\n"
+            "summary.json (NRMSE, rms and peak error, verdicts), trace.csv (every signal)\n"
+            "and tracking.png. Lengths in nm, times in s."
+        ),
+        examples=[
+            "nanostage simulate                    # 2000 nm / 0.5 Hz sine, PID + observer",
+            "nanostage simulate --observer none --amplitude-nm 5000 --frequency-hz 1",
+            "nanostage simulate --trajectory linear --observer kalman-adaptive --out move",
+        ],
+    )
     sim.add_argument(
         "--stage",
         type=existing_file,
-        help="nominal stage TOML the controller is designed on (default: Stage.default())",
+        help="nominal stage TOML the controller is designed on (default: the built-in "
+        "stage, Stage.default())",
     )
     sim.add_argument(
         "--plant",
         type=existing_file,
         help="stage TOML of the simulated plant (default: the --stage one)",
     )
-    sim.add_argument("--trajectory", choices=["sine", "linear"], default="sine")
-    sim.add_argument("--amplitude-nm", type=number(MIN_LENGTH_NM, 1e8), default=2000.0)
-    sim.add_argument("--frequency-hz", type=number(0, 100, low_open=True), default=0.5)
+    sim.add_argument(
+        "--trajectory",
+        choices=["sine", "linear"],
+        default="sine",
+        help="reference: a sine, or the jerk-limited linear move (the paper's Fig. 3)",
+    )
+    sim.add_argument(
+        "--amplitude-nm",
+        type=number(MIN_LENGTH_NM, 1e8),
+        default=2000.0,
+        help="sine amplitude (nm)",
+    )
+    sim.add_argument(
+        "--frequency-hz",
+        type=number(0, 100, low_open=True),
+        default=0.5,
+        help="sine frequency (Hz), in (0, 100]",
+    )
     sim.add_argument(
         "--distance-nm",
         type=number(-1e9, 1e9),
         default=1e7,
         help=f"linear move distance (nm), at least {MIN_LENGTH_NM:g} nm in magnitude",
     )
-    sim.add_argument("--max-velocity-nm-s", type=number(MIN_LIMIT_NM, 1e9), default=4e5)
-    sim.add_argument("--max-acceleration-nm-s2", type=number(MIN_LIMIT_NM, 1e10), default=2e6)
-    sim.add_argument("--max-jerk-nm-s3", type=number(MIN_LIMIT_NM, 1e12), default=3e5)
+    sim.add_argument(
+        "--max-velocity-nm-s",
+        type=number(MIN_LIMIT_NM, 1e9),
+        default=4e5,
+        help="linear move: velocity limit (nm/s)",
+    )
+    sim.add_argument(
+        "--max-acceleration-nm-s2",
+        type=number(MIN_LIMIT_NM, 1e10),
+        default=2e6,
+        help="linear move: acceleration limit (nm/s^2)",
+    )
+    sim.add_argument(
+        "--max-jerk-nm-s3",
+        type=number(MIN_LIMIT_NM, 1e12),
+        default=3e5,
+        help="linear move: jerk limit (nm/s^3)",
+    )
     sim.add_argument(
         "--dwell-s",
         type=number(0, 600),
@@ -225,12 +279,18 @@ def add_parser(sub) -> None:
         help="rest before, between and after the legs of the linear move (s)",
     )
     sim.add_argument("--no-return", action="store_true", help="linear move without return")
-    sim.add_argument("--observer", choices=["none", "kalman", "kalman-adaptive"], default="kalman")
+    sim.add_argument(
+        "--observer",
+        choices=["none", "kalman", "kalman-adaptive"],
+        default="kalman",
+        help="friction observer fed forward: none (PID alone), kalman (constant R) or "
+        "kalman-adaptive (R scaled with the velocity)",
+    )
     sim.add_argument(
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`); default: the paper's Q and R",
+        help="observer.toml (from `nanostage tune`) (default: the paper's Q and R)",
     )
     sim.add_argument(
         "--bandwidth-hz",
@@ -243,10 +303,16 @@ def add_parser(sub) -> None:
         "--duration-s",
         type=number(0, MAX_DURATION_S, low_open=True),
         default=None,
-        help=f"simulated time (s), at most {MAX_DURATION_S:g}; a linear move must fit in it",
+        help=f"simulated time (s), at most {MAX_DURATION_S:g}; a linear move must fit in it "
+        "(default: two periods of the sine, or the whole move)",
     )
-    sim.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
-    sim.add_argument("--trace-format", choices=["csv", "parquet"], default="csv")
+    add_seed(sim)
+    sim.add_argument(
+        "--trace-format",
+        choices=["csv", "parquet"],
+        default="csv",
+        help="file format of the trace (parquet needs pandas and pyarrow)",
+    )
     sim.add_argument(
         "--trace-rate",
         type=number(0, 1e9, low_open=True),
@@ -255,5 +321,5 @@ def add_parser(sub) -> None:
         "(default: every period); the metrics use every period",
     )
     sim.add_argument("--no-trace", action="store_true", help="write no trace file")
-    sim.add_argument("--out", type=out_dir, default=Path("nanostage-output"))
+    add_out(sim, "nanostage-output", "summary.json, the trace and tracking.png")
     sim.set_defaults(func=_cmd_simulate)

@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from ._common import Progress, UsageError, existing_file, load_stages, number, out_dir
+from ._common import (
+    Progress,
+    UsageError,
+    add_command,
+    add_out,
+    add_seed,
+    existing_file,
+    load_stages,
+    number,
+)
 
 
 def _trajectories(text: str) -> tuple[str, ...]:
@@ -60,7 +68,21 @@ def add_parser(sub) -> None:
     """
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    tune = sub.add_parser("tune", help="tune the observer's Q and adaptive-R law (Nelder-Mead)")
+    tune = add_command(
+        sub,
+        "tune",
+        help="tune the observer's Q and adaptive-R law (Nelder-Mead)",
+        description=(
+            "Searches the observer's process noise Q (and the velocity-scaled R law) with\n"
+            "scipy's Nelder-Mead from the paper's values, minimising the geometric-mean NRMSE\n"
+            "over the chosen trajectories. Writes observer.toml (for --observer-config),\n"
+            "tune.json and convergence.png."
+        ),
+        examples=[
+            "nanostage tune --budget 40 --out tuning",
+            "nanostage reproduce --observer-config tuning/observer.toml   # use the result",
+        ],
+    )
     tune.add_argument(
         "--stage",
         type=existing_file,
@@ -73,20 +95,21 @@ def add_parser(sub) -> None:
         "--trajectories",
         type=_trajectories,
         default=("sine-grid", "linear"),
-        help="comma-separated: sine-grid, linear (default: both)",
+        help="trajectories scored, comma-separated: sine-grid (the 12 sines), linear (the "
+        "10 mm move) (default: both)",
     )
     tune.add_argument(
         "--budget",
         type=number(1, 10_000, integer=True),
         default=40,
-        help="candidate evaluations (default 40)",
+        help="candidate evaluations, 1 to 10000 (default 40)",
     )
-    tune.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
+    add_seed(tune)
     tune.add_argument(
         "--bandwidth-hz",
         type=number(0, 625, low_open=True),
         default=DEFAULT_BANDWIDTH_HZ,
-        help="PID crossover (Hz)",
+        help="PID crossover (Hz), within the stage's reachable range",
     )
-    tune.add_argument("--out", type=out_dir, default=Path("tuning"))
+    add_out(tune, "tuning", "observer.toml, tune.json and convergence.png")
     tune.set_defaults(func=_cmd_tune)

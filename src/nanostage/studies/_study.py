@@ -20,6 +20,10 @@ from ..report.html import Section
 from ..stage import Stage
 from .controllers import DEFAULT_BANDWIDTH_HZ
 
+#: the ``id`` of the constant-R study's section in ``report.html`` (the paper study's
+#: comparison links its constant-R row there)
+CONSTANT_R_ANCHOR = "constant-r"
+
 
 @dataclass(frozen=True)
 class Setup:

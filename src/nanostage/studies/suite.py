@@ -33,7 +33,7 @@ STUDIES: tuple[Study, ...] = (
     ConstantRStudy(),
 )
 
-TITLE = "nanostage: the founding paper's study, reproduced"
+TITLE = "nanostage reproduce: the founding paper's study on the simulated stage"
 
 
 @dataclass(frozen=True)

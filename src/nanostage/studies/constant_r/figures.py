@@ -8,9 +8,10 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ...report.html import Figure, Section
+from ...report.html import Figure, Section, number, table
 from ...sim import SimulationResult
 from ...sim.plot import envelope
+from .._study import CONSTANT_R_ANCHOR
 from ..controllers import Controller
 from .conditions import Condition
 from .cruise import CRUISE_FRACTION, CruiseOutcome
@@ -63,32 +64,40 @@ def study_html(study: CruiseStudyView) -> str:
     cols = [
         ("condition", "condition"),
         ("controller", "controller"),
-        ("bandwidth_hz", "PID (Hz)"),
+        ("bandwidth_hz", "PID crossover (Hz)"),
         ("cruise_rms_nm", "cruise rms (nm)"),
         ("cruise_pp_nm", "cruise p-p, true (nm)"),
-        ("frequency_hz", "f (Hz)"),
+        ("frequency_hz", "cruise error frequency (Hz)"),
         ("min_velocity_ratio", "v_min / v_max"),
         ("nrmse_percent", "NRMSE (%)"),
         ("stable", "stable"),
         ("limit_cycle", "limit cycle"),
         ("reason", "note"),
     ]
-    head = "".join(f"<th>{e(t)}</th>" for _, t in cols)
-    body = []
-    for row in study.rows():
-        cells = [f"{row[k]:.4g}" if isinstance(row[k], float) else str(row[k]) for k, _ in cols]
-        body.append("<tr>" + "".join(f"<td>{e(c)}</td>" for c in cells) + "</tr>")
+    rows = study.rows()
+    # a column that is empty in every row (no run skipped or unstable) is left out
+    cols = [(k, t) for k, t in cols if k != "reason" or any(r.get(k) for r in rows)]
+    body = [
+        [
+            (e(number(row[k])), "num" if isinstance(row[k], float) else "")
+            if row[k] is not None
+            else ("n/a", "")
+            for k, _ in cols
+        ]
+        for row in rows
+    ]
     intro = (
         f"Shortened linear move ({study.distance * 1e3:g} mm at 0.4 mm/s, seed "
         f"{study.seed}); cruise phase |v_ref| &gt; {CRUISE_FRACTION:g} v_max. Conditions: "
         + "; ".join(f"<b>{e(c.label)}</b>: {e(c.justification)}" for c in study.conditions)
-        + ". See docs/calibration.md."
+        + ". See docs/calibration.md.</p>\n<p>Columns: <i>cruise rms</i> is the RMS of the "
+        "measured error in the cruise phase; <i>cruise p-p, true</i> the peak-to-peak true "
+        "error (reference &minus; position) there; <i>cruise error frequency</i> the "
+        "dominant frequency of that error (its FFT peak: the oscillation's frequency where "
+        "there is one); <i>v_min / v_max</i> the smallest true slider velocity in the cruise "
+        "over the cruise speed (0 or below: the slider stopped or reversed, stick-slip)."
     )
-    return (
-        f"<p>{intro}</p>\n<table>\n<thead><tr>{head}</tr></thead>\n<tbody>\n"
-        + "\n".join(body)
-        + "\n</tbody>\n</table>"
-    )
+    return f"<p>{intro}</p>\n" + table("constant-r-table", [t for _, t in cols], body)
 
 
 def plot_constant_r(study: CruiseStudyView, path: str | Path | None = None):
@@ -179,4 +188,6 @@ def constant_r_section(study: CruiseStudyView, out: Path) -> Section:
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{FIGURE_NAME}.png"
     plt.close(plot_constant_r(study, path))
-    return Section(TITLE, study_html(study), (Figure(FIGURE_NAME, path, CAPTION),))
+    return Section(
+        TITLE, study_html(study), (Figure(FIGURE_NAME, path, CAPTION),), anchor=CONSTANT_R_ANCHOR
+    )

@@ -1,30 +1,231 @@
-"""The paper study's section of ``report.html``: what was run, the verdicts, the tables."""
+"""The paper study's section of ``report.html``: what was run, the verdicts, the tables.
+
+Presentation only: the rows and their verdicts come from
+:func:`~nanostage.studies.paper.comparison.comparison_rows`; this module counts them,
+links each row to the figures its source cites and to an explanation where one is known
+(:data:`WHY`), and lays out the tables.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import re
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...report.html import Figure, Section, escape, params, table
+from ...report.html import Figure, Section, escape, number, params, table
+from .._study import CONSTANT_R_ANCHOR
 from . import data
-from .comparison import PARTLY_FACTOR, VALUE_FACTOR, _fmt, comparison_rows
+from .comparison import (
+    NOT_EVALUATED,
+    NOT_REPRODUCED,
+    PARTLY,
+    PARTLY_FACTOR,
+    REPRODUCED,
+    VALUE_FACTOR,
+    comparison_rows,
+)
 from .data import PAPER_RESULTS, PaperResult
 from .figures import CAPTIONS
+from .interactive import interactive_traces
 from .runs import StudyView
 
 if TYPE_CHECKING:  # pragma: no cover
     from ...stage import Stage
 
-TITLE = "The founding paper's study, reproduced"
+TITLE = "The founding paper's study: our results beside the paper's"
+#: the section's ``id`` on the page
+ANCHOR = "paper"
+#: verdicts in the order the counts show them
+VERDICT_ORDER = (REPRODUCED, PARTLY, NOT_REPRODUCED, NOT_EVALUATED)
 
 
 def _num(x: Any, digits: int = 4) -> str:
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        return escape(x)
-    return escape(_fmt(float(x), digits))
+    return escape(number(x, digits))
+
+
+def _verdict_class(verdict: str) -> str:
+    return "verdict-" + verdict.replace(" ", "-")
+
+
+# -- why a verdict is what it is -----------------------------------------------------------
+def _absolute(row: dict[str, Any]) -> str:
+    ours, paper = row.get("ours"), row.get("paper")
+    factor = ""
+    if isinstance(ours, int | float) and isinstance(paper, int | float) and ours > 0:
+        ratio = paper / ours
+        way = "lower" if ratio > 1 else "higher"
+        factor = f"Ours is {number(max(ratio, 1 / ratio), 2)}x {way} than the paper's. "
+    return escape(
+        factor + "An absolute error depends on what the paper does not state: the PID-only "
+        "NRMSE follows (static friction / mass) / crossover^3 (docs/calibration.md, "
+        "'Sensitivity of the headline case'). With catalogue friction of a ball-guided slider "
+        "and an 80 Hz crossover the error is far below the paper's; its 8.42 % would need a "
+        "PID near 30 Hz or about ten times that friction, neither supported by a source, and "
+        "nothing was tuned to reach it. The improvement ratio, in which these cancel, is the "
+        "comparable figure (the NRMSE-ratio row)."
+    )
+
+
+def _pid_frequency(row: dict[str, Any]) -> str:
+    return escape(
+        "Here the PID's rejection of the friction disturbance (its integral action) falls as "
+        "the frequency rises, so its NRMSE grows with the frequency; what kept the paper's "
+        "flat is not known (docs/calibration.md, 'What is and is not reproduced')."
+    )
+
+
+def _kf_frequency(row: dict[str, Any]) -> str:
+    return escape(
+        "The observer follows the friction only up to its bandwidth (about 29 Hz with the "
+        "paper's Q and R), so its error grows with the frequency as the paper says; here the "
+        "rise is larger than the paper's 'slightly', hence partly."
+    )
+
+
+def _constant_r(row: dict[str, Any]) -> str:
+    return (
+        escape(
+            "The default stage's friction is flat at the cruise speed, so the constant-R loop "
+            "does not oscillate. The constant-R study below shows the conditions under which it "
+            "does (friction falling with speed at cruise, a PID near the observer's bandwidth) "
+            "and that the velocity-scaled R cures it: "
+        )
+        + f'<a href="#{CONSTANT_R_ANCHOR}">Constant R at speed</a>.'
+    )
+
+
+def _linear_ratio(row: dict[str, Any]) -> str:
+    return (
+        escape(
+            "The linear move's gain depends on the friction at the cruise speed and near the "
+            "reversals, which the paper does not give; a reconstruction that reproduces the "
+            "constant-R oscillation gives about 10x (docs/calibration.md). No cause of the "
+            "remaining gap is established. See also "
+        )
+        + f'<a href="#{CONSTANT_R_ANCHOR}">Constant R at speed</a>.'
+    )
+
+
+#: row key -> what explains its verdict (HTML from the row); keys without an entry show
+#: "no established explanation" when not reproduced
+WHY: dict[str, Callable[[dict[str, Any]], str]] = {
+    "sine_pid": _absolute,
+    "sine_kf": _absolute,
+    "trend_pid_frequency": _pid_frequency,
+    "trend_kf_frequency": _kf_frequency,
+    "constant_r_oscillation": _constant_r,
+    "linear_ratio_adaptive": _linear_ratio,
+}
+
+
+def _why_id(row: dict[str, Any]) -> str:
+    return f"why-{row['key']}"
+
+
+def _why_cell(row: dict[str, Any]) -> str:
+    if row["key"] in WHY:
+        return f'<a href="#{escape(_why_id(row))}">why</a>'
+    if row["verdict"] == REPRODUCED:
+        return "&mdash;"
+    return "no established explanation"
+
+
+def _why_list(rows: Sequence[dict[str, Any]]) -> str:
+    items = [
+        f'<dt id="{escape(_why_id(r))}">{escape(r["description"])} '
+        f'(<span class="{_verdict_class(r["verdict"])}">{escape(r["verdict"])}</span>)</dt>'
+        f"<dd>{WHY[r['key']](r)}</dd>"
+        for r in rows
+        if r["key"] in WHY
+    ]
+    return f'<dl class="why" id="why">{"".join(items)}</dl>' if items else ""
+
+
+# -- figure links ----------------------------------------------------------------------------
+def cited_figures(source: str) -> list[int]:
+    """The figure numbers a source text cites: ``"Figs. 8-10"`` -> ``[8, 9, 10]``.
+
+    Parameters
+    ----------
+    source : str
+        The ``source`` of a comparison row.
+
+    Returns
+    -------
+    list of int
+        Figure numbers, in order, without repeats.
+
+    Examples
+    --------
+    >>> cited_figures("Fig. 4, Table"), cited_figures("Figs. 8-10 (about 20x)")
+    ([4], [8, 9, 10])
+    """
+    found: list[int] = []
+    for match in re.finditer(r"Figs?\.\s*(\d+)(?:\s*[-\u2013]\s*(\d+))?((?:\s*,\s*\d+)*)", source):
+        lo = int(match.group(1))
+        hi = int(match.group(2)) if match.group(2) else lo
+        numbers = list(range(lo, hi + 1)) + [int(n) for n in re.findall(r"\d+", match.group(3))]
+        found += [n for n in numbers if n not in found]
+    return found
+
+
+def _source_cell(source: str, figure_names: Sequence[str]) -> str:
+    links = []
+    for n in cited_figures(source):
+        for name in figure_names:
+            if name.startswith(f"fig{n:02d}_"):
+                links.append(f'<a href="#{escape(name)}">Fig. {n}</a>')
+    text = escape(source)
+    return text + (" &rarr; " + ", ".join(links) if links else "")
+
+
+def verdict_counts(rows: Sequence[dict[str, Any]]) -> dict[str, int]:
+    """How many rows have each verdict, in :data:`VERDICT_ORDER` (others after).
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Comparison rows.
+
+    Returns
+    -------
+    dict of str to int
+        Verdict to count (zero counts of the usual verdicts included).
+    """
+    counts = Counter(r["verdict"] for r in rows)
+    out = {v: counts.get(v, 0) for v in VERDICT_ORDER}
+    out.update({v: n for v, n in counts.items() if v not in out})
+    return out
+
+
+def lead_html(rows: Sequence[dict[str, Any]]) -> str:
+    """The verdict counts for the top of the page, linked to the comparison table.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Comparison rows.
+
+    Returns
+    -------
+    str
+        A paragraph.
+    """
+    counts = verdict_counts(rows)
+    spans = " ".join(
+        f'<span class="{_verdict_class(v)}">{n} {escape(v)}</span>'
+        for v, n in counts.items()
+        if n or v != NOT_EVALUATED
+    )
+    return (
+        f'<p class="lead counts">Of the paper\'s {len(rows)} reported results: {spans}. '
+        '<a href="#comparison-table">The comparison</a> gives each verdict its rule and, '
+        'where known, <a href="#why">why</a>.</p>'
+    )
 
 
 def _friction_summary(model) -> str:
@@ -151,19 +352,20 @@ def _header(rep: StudyView) -> str:
     )
 
 
-def _comparison_table(rows: Sequence[dict[str, Any]]) -> str:
+def _comparison_table(rows: Sequence[dict[str, Any]], figure_names: Sequence[str] = ()) -> str:
     body = [
         [
-            (escape(r["description"]), ""),
-            (escape(r["source"]), ""),
+            (escape(r["description"]), "wide"),
+            (_source_cell(r["source"], figure_names), ""),
             (escape(r["paper_text"]), "num"),
-            (escape(r["ours_text"]), ""),
-            (escape(r["verdict"]), "verdict-" + r["verdict"].replace(" ", "-")),
-            (escape(r["rule"]), "meta"),
+            (escape(r["ours_text"]), "wide"),
+            (escape(r["verdict"]), _verdict_class(r["verdict"])),
+            (_why_cell(r), ""),
+            (escape(r["rule"]), "meta rule"),
         ]
         for r in rows
     ]
-    header = ("result", "paper's source", "paper", "ours", "verdict", "rule")
+    header = ("result", "paper's source", "paper", "ours", "verdict", "why", "rule")
     return table("comparison-table", header, body)
 
 
@@ -179,7 +381,14 @@ def _sine_table(rep: StudyView) -> str:
         ]
         for r in rep.sine_rows()
     ]
-    header = ("f (Hz)", "amplitude (nm)", "controller", "NRMSE (%)", "RMS (nm)", "peak (nm)")
+    header = (
+        "frequency (Hz)",
+        "amplitude (nm)",
+        "controller",
+        "NRMSE (%)",
+        "RMS error (nm)",
+        "peak error (nm)",
+    )
     return table("sine-table", header, body)
 
 
@@ -190,11 +399,11 @@ def _linear_table(rep: StudyView) -> str:
             (_num(r["nrmse_percent"]), "num"),
             (_num(r["rms_error_nm"]), "num"),
             (_num(r["peak_error_nm"]), "num"),
-            (escape("yes" if r["stable"] else "no"), ""),
+            (_num(bool(r["stable"])), ""),
         ]
         for r in rep.linear_rows()
     ]
-    header = ("controller", "NRMSE (%)", "RMS (nm)", "peak (nm)", "stable")
+    header = ("controller", "NRMSE (%)", "RMS error (nm)", "peak error (nm)", "stable")
     return table("linear-table", header, body)
 
 
@@ -221,11 +430,12 @@ def paper_section(
     Section
         Its HTML escapes every text.
     """
+    rows = comparison_rows(rep, paper_results)
     body = "\n".join(
         [
             _header(rep),
             "<h3>Against the paper</h3>",
-            _comparison_table(comparison_rows(rep, paper_results)),
+            _comparison_table(rows, list(figures)),
             '<p class="meta">Verdicts follow fixed rules (the &ldquo;rule&rdquo; column; '
             "<code>nanostage.studies.paper.comparison</code>): a number is reproduced within "
             f"{VALUE_FACTOR:g}x of the paper's and partly within {PARTLY_FACTOR:g}x; a claim "
@@ -233,12 +443,23 @@ def paper_section(
             f"at least half. Sine metrics leave out the first {data.SINE_STARTUP_PERIODS} "
             f"period(s) (start-up) and cover the next {data.SINE_EVALUATED_PERIODS}; the "
             "linear move is evaluated over its whole length.</p>",
+            "<h3>Why</h3>",
+            _why_list(rows),
             "<h3>Sine sweep</h3>",
             _sine_table(rep),
             "<h3>Linear move</h3>",
             _linear_table(rep),
             "<h3>Figures</h3>",
+            '<p class="meta">Click a figure to enlarge it; the interactive traces follow the '
+            "figures.</p>",
         ]
     )
     figs = tuple(Figure(n, Path(p), CAPTIONS.get(n, n)) for n, p in figures.items())
-    return Section(TITLE, body, figs)
+    return Section(
+        TITLE,
+        body,
+        figs,
+        anchor=ANCHOR,
+        lead=lead_html(rows),
+        plots=tuple(interactive_traces(rep)),
+    )
