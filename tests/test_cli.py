@@ -237,3 +237,54 @@ def test_simulate_plant_at_another_control_rate_is_refused(tmp_path):
     proc = _run("simulate", "--plant", str(tmp_path / "plant.toml"), "--out", str(out))
     assert proc.returncode == 2 and "--plant control_rate" in proc.stderr
     assert proc.stderr.count("\n") == 1 and not out.exists()
+
+
+# -- help: every option of every subcommand documented, with its default ------------------
+def _subcommands():
+    import argparse
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return parser, sub.choices
+
+
+def test_every_option_of_every_subcommand_has_help_with_its_default():
+    """House rule (docs: README "Command line"): each option has help text, and its
+    ``--help`` line shows the default (argparse's own rendering, ``format_help``), so a
+    subcommand added later is held to it as well."""
+    import argparse
+
+    _, commands = _subcommands()
+    assert {"simulate", "reproduce", "identify"} <= set(commands)
+    for name, parser in commands.items():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction | argparse._VersionAction):
+                continue
+            label = f"{name} {'/'.join(action.option_strings) or action.dest}"
+            assert action.help and action.help.strip(), f"{label}: no help text"
+            if not action.option_strings or action.required:
+                continue  # positional or required: no default to show
+            shown = formatter._expand_help(action) if action.help else ""
+            assert "default" in shown.lower(), f"{label}: help shows no default: {shown!r}"
+
+
+def test_every_subcommand_has_a_description_and_an_example():
+    parser, commands = _subcommands()
+    assert "developer" not in (parser.description or "")
+    assert parser.description and not parser.description.startswith("The ``nanostage``")
+    for name, sub in commands.items():
+        assert sub.description and len(sub.description) > 60, name
+        assert sub.epilog and f"nanostage {name}" in sub.epilog, name
+        text = sub.format_help()
+        assert "examples:" in text and "(default:" in text, name
+
+
+def test_help_shows_defaults_in_plain_numbers(capsys):
+    # argparse would print 10000000.0 for the float default 1e7
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--help"])
+    assert exc.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    assert "(default: 10000000)" in out and "(default: kalman)" in out
+    assert "(default: nanostage-output)" in out

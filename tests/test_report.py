@@ -71,7 +71,10 @@ def drawn(rep, tmp_path_factory):
 def report(rep, drawn):
     figures, *_, out = drawn
     notes = Section.from_text("Notes", ["Calibration: <script>alert(1)</script> & friends"])
-    extra = Section("Constant R <at speed>", '<p id="extra-body">extra &amp; raw</p>')
+    # the constant-R study's section, as the paper section's links expect it
+    extra = Section(
+        "Constant R <at speed>", '<p id="extra-body">extra &amp; raw</p>', anchor="constant-r"
+    )
     sections = [paper_section(rep, figures), notes, extra]
     meta = f"nanostage {nanostage.__version__}"
     path = write_page(out / "report.html", "nanostage report", sections, meta=meta)
@@ -156,8 +159,17 @@ def test_report_is_self_contained(report, drawn):
     path, text = report
     assert text.startswith("<!DOCTYPE html>")
     assert 'src="http' not in text and "src='http" not in text
-    assert "<link" not in text and "<script" not in text and "@import" not in text
-    assert "url(" not in text
+    assert "<link" not in text and "@import" not in text
+    # scripts only inline: plotly.js once in the head, then one small script per plot
+    assert not re.search(r"<script[^>]*\bsrc=", text)
+    plots = re.findall(r'<div class="plot" id="plot-([^"]+)">', text)
+    assert plots == ["trace_sine", "trace_linear"]
+    assert text.count("<script>") == 1 + len(plots)
+    head = text[: text.index("</head>")]
+    assert head.count("<script>") == 1 and "plotly.js" in head.lower()
+    # the CSS loads nothing from outside (plotly.js itself mentions url( in strings)
+    css = text[text.index("<style>") : text.index("</style>")]
+    assert "url(" not in css
     sources = re.findall(r'<img[^>]* src="([^"]*)"', text)
     assert len(sources) == len(figures)
     for src, fig_path in zip(sources, figures.values(), strict=True):
@@ -193,7 +205,9 @@ def test_report_header_describes_stage_controller_and_observer(rep, report):
     text = report[1]
     assert f"nanostage {nanostage.__version__}" in text
     # no clock time in the page: two identical runs write the same report (run.json has it)
-    assert not re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d", text)
+    # (outside plotly.js, whose source holds date constants)
+    prose = re.sub(r"<script>.*?</script>", "", text, flags=re.S)
+    assert not re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d", prose)
     assert "10 kg" in text and "10 N/A" in text and "GMS" in text
     assert "coulomb_force = 0.2" in text
     assert "noise 0.3 nm RMS" in text
@@ -491,3 +505,86 @@ def test_error_axis_limits_cover_the_metric_windows(rep):
     peaks = [rep._outcome("sine", c, 0.5, 2e-6).peak_error_nm for c in ("pid", "pid+kf")]
     assert _error_limit(runs) == pytest.approx(1.1 * max(peaks), rel=1e-12)
     assert np.isfinite(_error_limit(runs))
+
+
+# -- presentation: counts, links, numbers -------------------------------------------------
+def test_report_opens_with_the_verdict_counts_of_the_comparison(rep, report):
+    from collections import Counter
+
+    from nanostage.studies.paper.section import verdict_counts
+
+    rows = comparison_rows(rep)
+    counts = verdict_counts(rows)
+    assert sum(counts.values()) == len(rows)
+    assert {k: v for k, v in counts.items() if v} == dict(Counter(r["verdict"] for r in rows))
+    text = report[1]
+    lead = text[text.index('<p class="lead counts">') :]
+    lead = lead[: lead.index("</p>")]
+    assert f"Of the paper's {len(rows)} reported results" in lead
+    for verdict, n in counts.items():
+        if n:
+            assert f"{n} {verdict}</span>" in lead
+    # the lead comes before the contents and the contents before the first section
+    assert text.index("lead counts") < text.index('<nav class="toc">') < text.index("<h2")
+
+
+def test_every_internal_link_of_the_report_has_its_target(report):
+    text = report[1]
+    ids = set(re.findall(r'\bid="([^"]+)"', text))
+    targets = set(re.findall(r'href="#([^"]+)"', text))
+    assert targets and targets <= ids, targets - ids
+    # each figure is linked from the contents; the constant-R row from its why entry
+    for name in FIGURE_NAMES:
+        assert f'href="#{name}"' in text
+    assert 'id="why-constant_r_oscillation"' in text
+
+
+def test_comparison_rows_link_the_figures_their_source_cites(rep, report):
+    from nanostage.studies.paper.section import cited_figures
+
+    table = report[1][report[1].index('id="comparison-table"') :]
+    table = table[: table.index("</table>")]
+    for row in comparison_rows(rep):
+        for n in cited_figures(row["source"]):
+            names = [f for f in FIGURE_NAMES if f.startswith(f"fig{n:02d}_")]
+            for name in names:
+                assert f'href="#{name}"' in table, (row["key"], name)
+
+
+@pytest.mark.parametrize(
+    ("source", "expected"),
+    [
+        ("Fig. 4, Table", [4]),
+        ("Figs. 4-5 (about 10x)", [4, 5]),
+        ("Figs. 8-10 (about 20x)", [8, 9, 10]),
+        ("8.42 / 0.56", []),
+        ("Fig. 6; Fig. 7", [6, 7]),
+    ],
+)
+def test_cited_figures(source, expected):
+    from nanostage.studies.paper.section import cited_figures
+
+    assert cited_figures(source) == expected
+
+
+@pytest.mark.parametrize(
+    ("value", "text"),
+    [
+        (10000.0, "10000"),
+        (1000.0, "1000"),
+        (0.58661, "0.5866"),
+        (1.3e-05, "1.3e-05"),
+        (2.5e8, "2.5e+08"),
+        (12, "12"),
+        (True, "yes"),
+        (False, "no"),
+        ("pid", "pid"),
+    ],
+)
+def test_number_formatting_is_plain_where_exact(value, text):
+    from nanostage.report.html import number
+
+    assert number(value) == text
+    if isinstance(value, float):
+        # what is printed reads back to the value within its 4 significant digits
+        assert float(text) == pytest.approx(value, rel=5e-4)
