@@ -4,7 +4,7 @@ Loads ``DATA_EMPS.mat`` (force ``tau = gtau * vir``), identifies mass, viscous a
 friction and the offset by IDIM-LS on the first half and cross-validates on the second,
 compares with the published reference values, fits Stribeck, LuGre and GMS, and compares
 the observer's friction with the reference model's in the constant-velocity phases.
-Writes ``emps-identification/`` (identification.json, stage.toml, report.md, figures).
+Writes ``emps-identification/`` (identification.json, stage.toml, report.html, figures).
 
 The data folder is the first argument, else ``$NANOSTAGE_DATA``, else ``../shared/data``
 beside the repository; without the data the example says so and stops.
@@ -47,10 +47,10 @@ def main() -> None:
         estimate,
         identify,
         idim_ls,
-        report_markdown,
         zero_phase_derivatives,
     )
     from nanostage.identify.figures import plot_idim, plot_stribeck, plot_validation
+    from nanostage.identify.report import write_identification_report
     from nanostage.io import atomic_write_text, load_log, staged_directory
 
     path = data_file()
@@ -96,16 +96,16 @@ def main() -> None:
         "Friction vs velocity": ("stribeck.png", plot_stribeck(ident.estimate, ident.fits)),
         "Cross-validation": ("validation.png", plot_validation(ident.validations)),
     }
-    report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, "lugre")
     with staged_directory(out) as stage_dir:
         atomic_write_text(stage_dir / "identification.json", ident.to_json())
         ident.stage("lugre").to_toml(stage_dir / "stage.toml")
-        atomic_write_text(stage_dir / "report.md", report)
         for fname, fig in figures.values():
             fig.savefig(stage_dir / fname, dpi=100)
+        written = {caption: stage_dir / fname for caption, (fname, _) in figures.items()}
+        write_identification_report(stage_dir / "report.html", ident, written, "lugre")
     for _, fig in figures.values():
         plt.close(fig)
-    print(f"wrote {out}/identification.json, stage.toml, report.md and figures")
+    print(f"wrote {out}/identification.json, stage.toml, report.html and figures")
 
 
 if __name__ == "__main__":

@@ -317,8 +317,11 @@ def test_cli_identify_writes_json_stage_and_report_and_simulate_reads_the_stage(
     assert set(d["models"]) == {"coulomb-viscous", "stribeck", "lugre", "gms"}
     for entry in d["models"].values():
         assert "rms_residual_n" in entry and "mass_kg" in entry["parameters"]
-    report = (out / "report.md").read_text()
-    assert "## lugre" in report and "validation.png" in report
+    report = (out / "report.html").read_text()
+    assert 'id="model-lugre"' in report and 'id="validation"' in report
+    assert (
+        report.count("<img") == 7
+    )  # idim, stribeck, presliding, friction_time, lugre, gms, validation
     for name in ("stage.toml", "observer.toml", "idim.png", "stribeck.png", "validation.png"):
         assert (out / name).stat().st_size > 0, name
     assert isinstance(Stage.from_toml(out / "stage.toml").friction, LuGre)

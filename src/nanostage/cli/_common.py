@@ -228,7 +228,11 @@ def existing_file(value: str) -> Path:
 
 
 class Progress:
-    """A one-line progress bar on standard error (silent when it is not a terminal).
+    """Progress on standard error: a one-line bar on a terminal, plain lines otherwise.
+
+    On a pipe or in a log file (not a terminal) each step prints one line
+    ``label 3/27: text`` at once (flushed), at most one a second but always the last, so
+    a long run shows it is alive without flooding the log.
 
     Parameters
     ----------
@@ -238,6 +242,9 @@ class Progress:
         Shown before the bar.
     """
 
+    #: least time between two plain lines (s)
+    LINE_INTERVAL_S = 1.0
+
     def __init__(self, total: int, label: str) -> None:
         import sys
 
@@ -246,6 +253,7 @@ class Progress:
         self.done = 0
         self.stream = sys.stderr
         self.enabled = self.stream.isatty()
+        self._last = -math.inf
 
     def step(self, text: str = "") -> None:
         """Advance by one and redraw.
@@ -255,8 +263,15 @@ class Progress:
         text : str
             What just finished, shown after the bar.
         """
+        import time
+
         self.done += 1
         if not self.enabled:
+            now = time.monotonic()
+            if self.done >= self.total or now - self._last >= self.LINE_INTERVAL_S:
+                self._last = now
+                self.stream.write(f"{self.label} {self.done}/{self.total}: {text}\n")
+                self.stream.flush()
             return
         width = 30
         filled = round(width * self.done / self.total)
@@ -265,6 +280,35 @@ class Progress:
         if self.done >= self.total:
             self.stream.write("\n")
         self.stream.flush()
+
+    def note(self, text: str) -> None:
+        """One line of what is being done now (e.g. a stage of a pipeline), flushed.
+
+        Parameters
+        ----------
+        text : str
+            The line.
+        """
+        if self.enabled and 0 < self.done < self.total:
+            self.stream.write("\n")
+        self.stream.write(f"{self.label}: {text}\n")
+        self.stream.flush()
+
+
+def file_link(path) -> str:
+    """A ``file://`` URL of ``path`` (absolute), which terminals show as a link.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A file.
+
+    Returns
+    -------
+    str
+        The URL.
+    """
+    return Path(path).resolve().as_uri()
 
 
 def load_stages(args) -> tuple:

@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import UsageError, add_command, add_out, existing_file, number
+from ._common import (
+    Progress,
+    UsageError,
+    add_command,
+    add_out,
+    existing_file,
+    file_link,
+    number,
+)
 from ._estimate import (
     about,
     add_log_arguments,
@@ -65,6 +73,7 @@ def _check_decimate(args: argparse.Namespace, log) -> None:
 def _cmd_identify(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
+    from .._version import __version__
     from ..identify.figures import (
         plot_dynamic_fit,
         plot_friction_time,
@@ -73,9 +82,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         plot_stribeck,
         plot_validation,
     )
-    from ..identify.pipeline import identify, report_markdown
+    from ..identify.pipeline import identify
     from ..identify.plausibility import friction_against_weight
+    from ..identify.report import write_identification_report
     from ..io import atomic_write_text, staged_directory
+
+    steps = Progress(0, "identify")
 
     log, validation, k = _logs(args)
     if args.cutoff_hz is not None and args.cutoff_hz >= 0.5 / log.period:
@@ -94,8 +106,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             decimate=args.decimate,
             observer_config=config,
             validation_log=validation,
+            progress=steps.note,
         )
         stage = ident.stage(args.model)
+    steps.note("figures and report")
     est = ident.estimate
     figures: dict[str, tuple[str, object]] = {}
     try:
@@ -114,18 +128,25 @@ def _cmd_identify(args: argparse.Namespace) -> int:
                 )
         if ident.validations:
             figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
-        report = report_markdown(ident, {c: f for c, (f, _) in figures.items()}, args.model)
+        warnings = [command_signal_warning(args, log), friction_against_weight(ident.idim)]
         with staged_directory(args.out) as out:
             atomic_write_text(out / "identification.json", ident.to_json())
             stage.to_toml(out / "stage.toml")
             est.config.to_toml(out / "observer.toml")
-            atomic_write_text(out / "report.md", report)
             for fname, fig in figures.values():
                 fig.savefig(out / fname, dpi=110)
+            write_identification_report(
+                out / "report.html",
+                ident,
+                {caption: out / fname for caption, (fname, _) in figures.items()},
+                args.model,
+                [w for w in warnings if w],
+                meta=f"nanostage {__version__}",
+            )
     finally:
         for _, fig in figures.values():
             plt.close(fig)
-    print_warnings([command_signal_warning(args, log), friction_against_weight(ident.idim)])
+    print_warnings(warnings)
     v = ident.idim.values
     print(
         f"IDIM-LS: M = {v['mass_kg']:.5g} kg, Fv = {v['viscous_n_s_per_m']:.5g} N s/m, "
@@ -140,7 +161,12 @@ def _cmd_identify(args: argparse.Namespace) -> int:
                 f"; validation RMS error {val.rms_error:.4g} N ({100 * val.relative_error:.2f} %)"
             )
         print(line)
-    print(f"wrote {args.out}/identification.json, stage.toml ({args.model}), report.md")
+    names = ", ".join(fname for fname, _ in figures.values())
+    print(
+        f"wrote {args.out}/: identification.json, stage.toml ({args.model} model), "
+        f"observer.toml, report.html and {len(figures)} figures ({names})"
+    )
+    print(f"report: {file_link(Path(args.out) / 'report.html')}")
     return 0
 
 

@@ -6,7 +6,16 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ._common import Progress, add_command, add_out, add_seed, existing_file, load_stages, number
+from ._common import (
+    Progress,
+    add_command,
+    add_out,
+    add_seed,
+    existing_file,
+    file_link,
+    load_stages,
+    number,
+)
 
 
 def load_configs(path: Path | None):
@@ -54,11 +63,28 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     rep = done["paper"]
     _print_table(rep, done.summary)
     figures = sum(len(section.figures) for section in done.sections)
+    counts = _verdict_counts(done.summary)
+    if counts:
+        print(f"against the paper: {counts}")
     print(
-        f"wrote {args.out}/report.html, summary.json, sine_nrmse.csv, linear.csv and "
-        f"{figures} figures ({rep.wall_time_s:.1f} s of simulation)"
+        f"wrote {args.out}/: report.html, summary.json, sine_nrmse.csv, linear.csv and "
+        f"{figures} figures (paper study: {rep.wall_time_s:.1f} s wall time)"
     )
+    print(f"report: {file_link(Path(args.out) / 'report.html')}")
     return 0
+
+
+def _verdict_counts(summary: dict[str, Any]) -> str:
+    """``"2 reproduced, 1 partly, 6 not reproduced"`` from the summary's comparison."""
+    from collections import Counter
+
+    rows = summary.get("comparison_with_paper")
+    if not isinstance(rows, list):
+        return ""
+    counts = Counter(r.get("verdict") for r in rows if isinstance(r, dict))
+    order = ("reproduced", "partly", "not reproduced", "not evaluated")
+    keys = [k for k in order if counts.get(k)] + [k for k in counts if k not in order]
+    return ", ".join(f"{counts[k]} {k}" for k in keys) + f" (of {sum(counts.values())})"
 
 
 def _print_table(rep, summary: dict[str, Any]) -> None:

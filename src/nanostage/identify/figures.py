@@ -72,22 +72,35 @@ def plot_stribeck(est, fits: dict[str, FitResult] | None = None, ax=None):
         label="RTS smoother",
         rasterized=True,
     )
+    title = None
     if fits:
         vmax = float(np.abs(est.velocity_smoothed).max())
         v = np.linspace(-vmax, vmax, 801)
-        for i, (name, fit) in enumerate(fits.items()):
+        curves = {name: fit.friction.steady_state(v) + fit.offset for name, fit in fits.items()}
+        # fits that agree would hide one another: distinct dashes, drawn widest first
+        styles = ("-", (0, (6, 3)), (0, (4, 2, 1, 2)), (0, (1, 1.5)))
+        widths = (3.2, 2.4, 1.8, 1.3)
+        for i, (name, curve) in enumerate(curves.items()):
             ax.plot(
                 v * 1e3,
-                fit.friction.steady_state(v) + fit.offset,
-                lw=1.3,
+                curve,
+                ls=styles[i % len(styles)],
+                lw=widths[i % len(widths)],
                 color=f"C{i + 1}",
                 label=f"{name} fit",
             )
+        stack = np.array(list(curves.values()))
+        # away from v = 0, where every model jumps between -Fc and +Fc
+        away = np.abs(v) > 0.02 * vmax
+        spread = float(np.ptp(stack[:, away], axis=0).max()) if len(curves) > 1 else 0.0
+        span = float(np.ptp(est.friction_smoothed)) or 1.0
+        if len(curves) > 1 and spread < 0.02 * span:
+            title = f"the {len(curves)} fits coincide (within {spread:.2g} N)"
     ax.set_xlabel("velocity (mm/s)")
     ax.set_ylabel("friction (N)")
     ax.set_title("friction vs velocity")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, markerscale=6)
+    ax.legend(fontsize=8, markerscale=6, title=title, title_fontsize=8)
     return fig
 
 
@@ -112,16 +125,45 @@ def plot_presliding(est, ax=None, window: float = REVERSAL_WINDOW_S):
     rev = est.reversals()
     w = max(2, round(window / est.log.period))
     x = est.result.smoothed[:, 0]
+    v = est.result.smoothed[:, 1]
     F = est.friction_smoothed
+    t = est.time
+    reach = []
     for j, r in enumerate(rev):
         a, b = max(r - w, 0), min(r + w + 1, x.size)
-        ax.plot((x[a:b] - x[r]) * 1e6, F[a:b], lw=0.8, color=f"C{j % 10}")
+        after = F[r:b]
+        direction = "to +" if v[min(r + 1, x.size - 1)] > 0 else "to -"
+        ax.plot(
+            (x[a:b] - x[r]) * 1e6,
+            F[a:b],
+            lw=1.0,
+            color=f"C{j % 10}",
+            label=f"reversal at t = {t[r]:.3g} s ({direction})",
+        )
+        # half-way distance: where the friction crosses the middle between its sliding
+        # level before the reversal (F[a]) and after it (F[b-1])
+        middle = 0.5 * (F[a] + F[b - 1])
+        crossed = np.nonzero(np.sign(after - middle) != np.sign(after[0] - middle))[0]
+        if after.size > 1 and F[a] != F[b - 1] and crossed.size:
+            reach.append(abs(x[r + crossed[0]] - x[r]))
     if rev.size == 0:
         ax.text(0.5, 0.5, "no velocity reversal in the log", ha="center", transform=ax.transAxes)
+    zoom = ""
+    if reach:
+        # zoom on the transition: 10x the longest half-way distance each side, at least
+        # the motion of 5 samples after a reversal (the log's resolution there)
+        steps = [abs(x[min(r + 5, x.size - 1)] - x[r]) for r in rev]
+        lim = max(10e6 * max(reach), 1e6 * max(steps))
+        ax.set_xlim(-lim, lim)
+        zoom = f"; zoom ±{lim:.3g} µm: 10x where the friction is half-way between its levels"
     ax.set_xlabel("displacement from the reversal (µm)")
     ax.set_ylabel("friction (N)")
-    ax.set_title(f"around {rev.size} reversals (±{window * 1e3:g} ms): pre-sliding")
+    ax.set_title(f"pre-sliding around {rev.size} reversals (±{window * 1e3:g} ms)", fontsize=10)
+    if zoom:
+        ax.text(0.01, 0.01, zoom[2:], transform=ax.transAxes, fontsize=7, color="0.35")
     ax.grid(alpha=0.3)
+    if rev.size and rev.size <= 12:
+        ax.legend(fontsize=7, loc="upper left")
     return fig
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -204,6 +205,7 @@ def identify(
     decimate: int = 1,
     observer_config: ObserverConfig | None = None,
     validation_log: Log | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> Identification:
     """Identify mass and friction from a log; optionally cross-validate on a second log.
 
@@ -233,6 +235,9 @@ def identify(
         Observer tuning; derived from the log if omitted.
     validation_log : Log, optional
         A second log for the inverse-dynamics cross-validation.
+    progress : callable, optional
+        Called with a short text (``"IDIM-LS"``, ``"observer and RTS smoother"``, ...)
+        as each step starts.
 
     Returns
     -------
@@ -244,6 +249,8 @@ def identify(
     unknown = [m for m in models if m not in MODELS]
     if unknown:
         raise ValueError(f"models must be among {', '.join(MODELS)}, got {unknown[0]!r}")
+    say = progress or (lambda text: None)
+    say(f"IDIM-LS on {log.n_samples} samples")
     idim = idim_ls(
         log,
         force_constant=force_constant,
@@ -264,19 +271,24 @@ def identify(
             "too small)"
         )
     k = 1.0 if log.input_kind == "force" else check.positive("force_constant", force_constant)
+    say("observer and RTS smoother")
     est = estimate(log, idim.mass, None if log.input_kind == "force" else k, observer_config)
     fits: dict[str, FitResult] = {"coulomb-viscous": from_idim(idim)}
     wanted = set(models)
     if wanted & {"stribeck", "lugre", "gms"}:
+        say("Stribeck fit")
         strib = fit_stribeck(est, idim)
         if "stribeck" in wanted:
             fits["stribeck"] = strib
         if "lugre" in wanted:
+            say("LuGre fit")
             fits["lugre"] = fit_lugre(est, strib)
         if "gms" in wanted:
+            say("GMS fit")
             fits["gms"] = fit_gms(est, strib)
     result = Identification(log, k, idim, est, fits)
     if validation_log is not None:
+        say(f"cross-validation on {validation_log.n_samples} samples")
         result = result.validate(validation_log)
     return result
 
