@@ -288,3 +288,52 @@ def test_help_shows_defaults_in_plain_numbers(capsys):
     out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
     assert "(default: 10000000)" in out and "(default: kalman)" in out
     assert "(default: nanostage-output)" in out
+
+
+# -- terminal output ----------------------------------------------------------------------
+def test_progress_prints_flushed_lines_when_not_on_a_terminal():
+    import io
+
+    from nanostage.cli._common import Progress
+
+    bar = Progress(5, "reproduce")
+    stream = io.StringIO()  # not a terminal, as a pipe or a log file
+    bar.stream, bar.enabled = stream, stream.isatty()
+    bar.LINE_INTERVAL_S = 0.0
+    for i in range(5):
+        bar.step(f"run {i}")
+    lines = stream.getvalue().splitlines()
+    assert lines == [f"reproduce {i + 1}/5: run {i}" for i in range(5)]
+    # throttled to one a second, the last step still prints
+    slow = Progress(100, "x")
+    slow.stream = io.StringIO()
+    slow.enabled = False
+    for _ in range(100):
+        slow.step()
+    printed = slow.stream.getvalue().splitlines()
+    assert printed[0] == "x 1/100: " and printed[-1] == "x 100/100: " and len(printed) < 100
+
+
+def test_simulate_prints_words_and_significant_digits(tmp_path, capsys):
+    # a linear move's NRMSE is ~1e-4 %: "0.000 %" would hide it (NRMSE: paper eq. 8)
+    out = tmp_path / "lin"
+    argv = ["simulate", "--trajectory", "linear", "--distance-nm", "2e5", "--dwell-s", "0.05"]
+    assert main([*argv, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert f"NRMSE {summary['nrmse_percent']:.3g} %" in text
+    assert "stable yes" in text and "stable True" not in text
+    assert "0.000 %" not in text
+
+
+def test_simulation_result_repr_is_a_summary():
+    # like python-control's TimeResponseData: names and verdicts, no array dumps
+    from nanostage import PID, Stage, simulate, sine
+
+    stage = Stage.default()
+    res = simulate(stage, sine(2e-6, 0.5, 0.1, stage.control_rate), PID.for_stage(stage, 80))
+    text = repr(res)
+    assert text.startswith("SimulationResult(625 samples") and "stable" in text
+    assert f"NRMSE {res.nrmse(0.0):.3g} %" in text
+    assert "friction_estimate" in text and "array(" not in text and "[" not in text
+    assert len(text) < 400

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -127,12 +128,23 @@ class SimulationResult:
     planned_samples: int = 0
 
     def __repr__(self) -> str:
+        # a summary, as python-control's TimeResponseData prints one: no arrays
+        signals = [
+            f.name
+            for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        ]
         t_end = float(self.t[-1]) if self.t.size else 0.0
         verdict = "stable" if self.stable else f"unstable ({self.reason})"
+        try:
+            nrmse = f"{self.nrmse(self.metric_start):.3g} %"
+        except (ValueError, ZeroDivisionError, IndexError):
+            nrmse = "n/a"
         return (
             f"SimulationResult({self.t.size} samples, 0 to {t_end:.6g} s, {verdict}, "
-            f"limit_cycle={self.limit_cycle}, tracking={self.tracking} "
-            f"from t = {self.metric_start:g} s, observer={self.metadata.get('observer')!r})"
+            f"NRMSE {nrmse}, limit_cycle={self.limit_cycle}, tracking={self.tracking} "
+            f"from t = {self.metric_start:g} s, observer={self.metadata.get('observer')!r}; "
+            f"signals {', '.join(signals)})"
         )
 
     def verdicts(self, start: float | None = None) -> Verdicts:
