@@ -99,7 +99,7 @@ def test_simulate_defaults_write_summary_trace_and_figure(tmp_path):
     assert summary["frequency_hz"] == 0.5 and summary["observer"] == "kalman"
     assert summary["stable"] is True and summary["nrmse_percent"] > 0
     header = (out / "trace.csv").read_text().splitlines()[0]
-    assert header.startswith("t [s],reference [m],position [m]")
+    assert header.startswith("t_s,reference_m,position_m")
     assert (out / "tracking.png").stat().st_size > 10_000
 
 
@@ -202,7 +202,7 @@ def test_simulate_parquet_trace(tmp_path):
     argv = ["simulate", "--duration-s", "0.2", "--trace-format", "parquet", "--out", str(out)]
     assert main(argv) == 0
     frame = pd.read_parquet(out / "trace.parquet")
-    assert list(frame.columns)[:2] == ["t [s]", "reference [m]"] and len(frame) > 1000
+    assert list(frame.columns)[:2] == ["t_s", "reference_m"] and len(frame) > 1000
 
 
 def test_simulate_plant_differs_from_the_nominal_stage(tmp_path):

@@ -90,7 +90,7 @@ def test_trace_files_are_written_chunk_by_chunk_and_decimated(tmp_path):
     frame = pd.read_parquet(tmp_path / "dec.parquet")
     # every floor(6250 / 100) = 62nd period, exact samples
     assert run.trace_every == 62 and len(frame) == run.trace_rows == -(-3125 // 62)
-    np.testing.assert_array_equal(frame["position [m]"], whole.position[::62])
+    np.testing.assert_array_equal(frame["position_m"], whole.position[::62])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["dec.parquet", "full.csv", "whole.csv"]
 
 

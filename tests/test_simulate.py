@@ -136,7 +136,7 @@ def test_result_exports(tmp_path):
     stage = _lugre_stage()
     res = simulate(stage, sine(2e-6, 1.0, 0.05, stage.control_rate), PID.for_stage(stage))
     frame = res.to_frame()
-    assert list(frame.columns)[:3] == ["t [s]", "reference [m]", "position [m]"]
+    assert list(frame.columns)[:3] == ["t_s", "reference_m", "position_m"]
     assert len(frame) == res.t.size
     res.save(tmp_path)
     summary = json.loads((tmp_path / "summary.json").read_text())

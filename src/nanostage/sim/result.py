@@ -29,6 +29,27 @@ SIGNALS: dict[str, str] = {
 }
 
 
+def column_name(name: str, unit: str) -> str:
+    """A file's column name for a signal: ``name_unit``, as every nanostage file writes it.
+
+    ``("t", "s")`` -> ``t_s``, ``("velocity", "m/s")`` -> ``velocity_m_s``,
+    ``("current", "A")`` -> ``current_a`` (the convention of ``estimate.csv`` too).
+
+    Parameters
+    ----------
+    name : str
+        The signal.
+    unit : str
+        Its SI unit.
+
+    Returns
+    -------
+    str
+        The column name.
+    """
+    return f"{name}_{unit.replace('/', '_').lower()}"
+
+
 def verdict_summary(v: Verdicts) -> dict[str, Any]:
     """The verdict entries of a summary (JSON-ready: NaN as None).
 
@@ -236,7 +257,7 @@ class SimulationResult:
         return {name: getattr(self, name) for name in SIGNALS}
 
     def to_frame(self):
-        """The signals as a pandas DataFrame, columns named ``name [unit]``.
+        """The signals as a pandas DataFrame, columns ``name_unit`` (``t_s``, ``position_m``).
 
         Returns
         -------
@@ -247,7 +268,7 @@ class SimulationResult:
             import pandas as pd
         except ImportError:  # pragma: no cover - depends on the environment
             raise ImportError("to_frame needs pandas: pip install 'nanostage[frame]'") from None
-        return pd.DataFrame({f"{n} [{u}]": getattr(self, n) for n, u in SIGNALS.items()})
+        return pd.DataFrame({column_name(n, u): getattr(self, n) for n, u in SIGNALS.items()})
 
     def summary(self, start: float = 0.0) -> dict[str, Any]:
         """Headline figures in the units users read: nm, %.
@@ -280,7 +301,7 @@ class SimulationResult:
         }
 
     def write_csv(self, path: str | Path) -> Path:
-        """Write the signals to ``path`` as CSV (header ``name [unit]``), atomically.
+        """Write the signals to ``path`` as CSV (header ``t_s,reference_m,...``), atomically.
 
         Parameters
         ----------
@@ -294,7 +315,7 @@ class SimulationResult:
         """
         import io
 
-        header = ",".join(f"{n} [{u}]" for n, u in SIGNALS.items())
+        header = ",".join(column_name(n, u) for n, u in SIGNALS.items())
         data = np.column_stack([getattr(self, n) for n in SIGNALS])
         buf = io.StringIO()
         np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt="%.10g")

@@ -27,7 +27,7 @@ from ..stage import Stage
 from ..trajectory import Trajectory
 from . import _loop
 from ._runner import check_duration, check_reference, control_samples, prepare, reference_chunk
-from .result import SIGNALS, verdict_summary
+from .result import SIGNALS, column_name, verdict_summary
 from .verdicts import RunStats, Verdicts
 
 #: control periods per chunk (21 s at 6.25 kHz; about 20 MB of trace and signals)
@@ -74,7 +74,7 @@ class _FileTrace:
         self.writer: Any = None
         if kind == ".csv":
             self.handle = open(self.tmp, "w", encoding="utf-8", newline="")
-            self.handle.write(",".join(f"{n} [{u}]" for n, u in SIGNALS.items()) + "\n")
+            self.handle.write(",".join(column_name(n, u) for n, u in SIGNALS.items()) + "\n")
         else:
             try:
                 import pyarrow as pa
@@ -84,7 +84,7 @@ class _FileTrace:
                     "a Parquet trace needs pyarrow: pip install 'nanostage[parquet]'"
                 ) from None
             self.pa = pa
-            schema = pa.schema([(f"{n} [{u}]", pa.float64()) for n, u in SIGNALS.items()])
+            schema = pa.schema([(column_name(n, u), pa.float64()) for n, u in SIGNALS.items()])
             self.writer = pq.ParquetWriter(self.tmp, schema)
 
     def __call__(self, chunk: dict[str, np.ndarray]) -> None:
@@ -92,7 +92,7 @@ class _FileTrace:
             data = np.column_stack([chunk[n] for n in SIGNALS])
             np.savetxt(self.handle, data, delimiter=",", fmt="%.10g")
         else:
-            names = [f"{n} [{u}]" for n, u in SIGNALS.items()]
+            names = [column_name(n, u) for n, u in SIGNALS.items()]
             table = self.pa.table(dict(zip(names, (chunk[n] for n in SIGNALS), strict=True)))
             self.writer.write_table(table)
 
@@ -290,7 +290,7 @@ def simulate_to(
     Parameters
     ----------
     trace : str, os.PathLike, callable or None
-        Where the signals go: a ``.csv`` (header ``name [unit]``, the format of
+        Where the signals go: a ``.csv`` (header ``name_unit``, e.g. ``t_s``, the format of
         :meth:`SimulationResult.write_csv`) or ``.parquet`` file, written to a temporary
         sibling and renamed when the run ends; a callable given each chunk as a dict of
         signal name to array (:data:`~nanostage.sim.SIGNALS`); or None for no trace.
