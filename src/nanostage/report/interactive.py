@@ -51,9 +51,9 @@ class Interactive:
         str
             HTML; needs plotly.js on the page (:func:`plotly_script`).
         """
-        from .html import escape
+        from html import escape
 
-        name = escape(self.name)
+        name = escape(self.name, quote=True)
         # inside <script>, "</" would end the element early
         spec = self.spec.replace("</", "<\\/")
         return (
