@@ -588,3 +588,23 @@ def test_number_formatting_is_plain_where_exact(value, text):
     if isinstance(value, float):
         # what is printed reads back to the value within its 4 significant digits
         assert float(text) == pytest.approx(value, rel=5e-4)
+
+
+@pytest.mark.parametrize("n", [10, 37_500, 360_119])
+def test_envelope_keeps_every_extreme_and_thins_the_tail_too(n):
+    # invariant of min/max thinning: the global and every run's extremes survive, in time
+    # order, and the result is at most max_points (+2 for the shorter last run) long
+    from nanostage.sim.plot import envelope
+
+    rng = np.random.default_rng(1)
+    t = np.arange(n) / 6250.0
+    y = np.cumsum(rng.standard_normal(n))
+    tt, yy = envelope(t, y, 6000)
+    assert tt.size <= 6002 and np.all(np.diff(tt) > 0)
+    assert yy.max() == y.max() and yy.min() == y.min()
+    if n > 6000:
+        runs = 3000
+        size = n // runs
+        body = y[: runs * size].reshape(runs, size)
+        kept = set(yy.tolist())
+        assert set(body.max(axis=1).tolist()) <= kept and set(body.min(axis=1).tolist()) <= kept

@@ -9,9 +9,9 @@ from __future__ import annotations
 def envelope(t, y, max_points: int = 4000):
     """Thin a long time series for plotting, keeping every extreme.
 
-    The samples are cut into ``max_points // 2`` equal runs; each run keeps its minimum
-    and its maximum, in time order, so peaks survive exactly and the drawn envelope is
-    the one of the full signal.
+    The samples are cut into ``max_points // 2`` equal runs (and the shorter rest); each
+    keeps its minimum and its maximum, in time order, so peaks survive exactly and the
+    drawn envelope is the one of the full signal.
 
     Parameters
     ----------
@@ -37,7 +37,12 @@ def envelope(t, y, max_points: int = 4000):
     base = np.arange(runs) * size
     lo = base + body.argmin(axis=1)
     hi = base + body.argmax(axis=1)
-    index = np.sort(np.concatenate((lo, hi, np.arange(runs * size, y.size))))
+    parts = [lo, hi]
+    tail = y[runs * size :]
+    if tail.size:
+        # the last, shorter run keeps its extremes too (not every one of its samples)
+        parts.append(runs * size + np.unique([tail.argmin(), tail.argmax()]))
+    index = np.unique(np.concatenate(parts))
     return t[index], y[index]
 
 
