@@ -99,7 +99,7 @@ def test_simulate_defaults_write_summary_trace_and_figure(tmp_path):
     assert summary["frequency_hz"] == 0.5 and summary["observer"] == "kalman"
     assert summary["stable"] is True and summary["nrmse_percent"] > 0
     header = (out / "trace.csv").read_text().splitlines()[0]
-    assert header.startswith("t [s],reference [m],position [m]")
+    assert header.startswith("t_s,reference_m,position_m")
     assert (out / "tracking.png").stat().st_size > 10_000
 
 
@@ -202,7 +202,7 @@ def test_simulate_parquet_trace(tmp_path):
     argv = ["simulate", "--duration-s", "0.2", "--trace-format", "parquet", "--out", str(out)]
     assert main(argv) == 0
     frame = pd.read_parquet(out / "trace.parquet")
-    assert list(frame.columns)[:2] == ["t [s]", "reference [m]"] and len(frame) > 1000
+    assert list(frame.columns)[:2] == ["t_s", "reference_m"] and len(frame) > 1000
 
 
 def test_simulate_plant_differs_from_the_nominal_stage(tmp_path):
@@ -237,3 +237,103 @@ def test_simulate_plant_at_another_control_rate_is_refused(tmp_path):
     proc = _run("simulate", "--plant", str(tmp_path / "plant.toml"), "--out", str(out))
     assert proc.returncode == 2 and "--plant control_rate" in proc.stderr
     assert proc.stderr.count("\n") == 1 and not out.exists()
+
+
+# -- help: every option of every subcommand documented, with its default ------------------
+def _subcommands():
+    import argparse
+
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return parser, sub.choices
+
+
+def test_every_option_of_every_subcommand_has_help_with_its_default():
+    """House rule (docs: README "Command line"): each option has help text, and its
+    ``--help`` line shows the default (argparse's own rendering, ``format_help``), so a
+    subcommand added later is held to it as well."""
+    import argparse
+
+    _, commands = _subcommands()
+    assert {"simulate", "reproduce", "identify"} <= set(commands)
+    for name, parser in commands.items():
+        formatter = parser._get_formatter()
+        for action in parser._actions:
+            if isinstance(action, argparse._HelpAction | argparse._VersionAction):
+                continue
+            label = f"{name} {'/'.join(action.option_strings) or action.dest}"
+            assert action.help and action.help.strip(), f"{label}: no help text"
+            if not action.option_strings or action.required:
+                continue  # positional or required: no default to show
+            shown = formatter._expand_help(action) if action.help else ""
+            assert "default" in shown.lower(), f"{label}: help shows no default: {shown!r}"
+
+
+def test_every_subcommand_has_a_description_and_an_example():
+    parser, commands = _subcommands()
+    assert "developer" not in (parser.description or "")
+    assert parser.description and not parser.description.startswith("The ``nanostage``")
+    for name, sub in commands.items():
+        assert sub.description and len(sub.description) > 60, name
+        assert sub.epilog and f"nanostage {name}" in sub.epilog, name
+        text = sub.format_help()
+        assert "examples:" in text and "(default:" in text, name
+
+
+def test_help_shows_defaults_in_plain_numbers(capsys):
+    # argparse would print 10000000.0 for the float default 1e7
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--help"])
+    assert exc.value.code == 0
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    assert "(default: 10000000)" in out and "(default: kalman)" in out
+    assert "(default: nanostage-output)" in out
+
+
+# -- terminal output ----------------------------------------------------------------------
+def test_progress_prints_flushed_lines_when_not_on_a_terminal():
+    import io
+
+    from nanostage.cli._common import Progress
+
+    bar = Progress(5, "reproduce")
+    stream = io.StringIO()  # not a terminal, as a pipe or a log file
+    bar.stream, bar.enabled = stream, stream.isatty()
+    bar.LINE_INTERVAL_S = 0.0
+    for i in range(5):
+        bar.step(f"run {i}")
+    lines = stream.getvalue().splitlines()
+    assert lines == [f"reproduce {i + 1}/5: run {i}" for i in range(5)]
+    # throttled to one a second, the last step still prints
+    slow = Progress(100, "x")
+    slow.stream = io.StringIO()
+    slow.enabled = False
+    for _ in range(100):
+        slow.step()
+    printed = slow.stream.getvalue().splitlines()
+    assert printed[0] == "x 1/100: " and printed[-1] == "x 100/100: " and len(printed) < 100
+
+
+def test_simulate_prints_words_and_significant_digits(tmp_path, capsys):
+    # a linear move's NRMSE is ~1e-4 %: "0.000 %" would hide it (NRMSE: paper eq. 8)
+    out = tmp_path / "lin"
+    argv = ["simulate", "--trajectory", "linear", "--distance-nm", "2e5", "--dwell-s", "0.05"]
+    assert main([*argv, "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    summary = json.loads((out / "summary.json").read_text())
+    assert f"NRMSE {summary['nrmse_percent']:.3g} %" in text
+    assert "stable yes" in text and "stable True" not in text
+    assert "0.000 %" not in text
+
+
+def test_simulation_result_repr_is_a_summary():
+    # like python-control's TimeResponseData: names and verdicts, no array dumps
+    from nanostage import PID, Stage, simulate, sine
+
+    stage = Stage.default()
+    res = simulate(stage, sine(2e-6, 0.5, 0.1, stage.control_rate), PID.for_stage(stage, 80))
+    text = repr(res)
+    assert text.startswith("SimulationResult(625 samples") and "stable" in text
+    assert f"NRMSE {res.nrmse(0.0):.3g} %" in text
+    assert "friction_estimate" in text and "array(" not in text and "[" not in text
+    assert len(text) < 400

@@ -1,9 +1,17 @@
-"""Shared pieces of the command line: one-line errors, argparse types, exit codes."""
+"""Shared pieces of the command line: one-line errors, argparse types, exit codes, help.
+
+Every subcommand registers itself with :func:`add_command` (a description and at least
+one example, shown by ``nanostage CMD --help``) and gives every option a help text with
+its unit; :class:`HelpFormatter` appends each option's default, so ``--help`` always shows
+it (``tests/test_cli.py`` walks every subcommand and holds each option to this).
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
+import re
+from collections.abc import Sequence
 from pathlib import Path
 
 EXIT_USAGE = 2
@@ -28,6 +36,126 @@ class _AnyNumber:
         return True
 
 
+def show_default(value) -> str:
+    """A default as ``--help`` shows it: ``10000000`` not ``10000000.0``, ``off`` for False.
+
+    Parameters
+    ----------
+    value : object
+        The option's default.
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    if value is False:
+        return "off"
+    if value is True:
+        return "on"
+    if isinstance(value, float) and math.isfinite(value):
+        return f"{value:.10g}" if abs(value) < 1e15 else f"{value:g}"
+    return str(value)
+
+
+_SAYS_DEFAULT = re.compile(r"\(default\b|\bdefault:|\bdefault \d", re.IGNORECASE)
+
+
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """Keeps the description's and examples' line breaks; appends each option's default.
+
+    An option whose help already says its default (the word "default") is left as it is:
+    that is how an option without a fixed default (``None``) says what happens without it.
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if not action.option_strings or action.default is argparse.SUPPRESS:
+            return text
+        if _SAYS_DEFAULT.search(text) or action.default is None:
+            return text
+        shown = show_default(action.default).replace("%", "%%")
+        return f"{text} (default: {shown})"
+
+
+def add_command(
+    sub,
+    name: str,
+    *,
+    help: str,
+    description: str,
+    examples: Sequence[str],
+) -> argparse.ArgumentParser:
+    """Register a subcommand with a one-line help, a description and examples.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommand registry of the main parser.
+    name : str
+        The subcommand (``nanostage NAME``).
+    help : str
+        One line for ``nanostage --help``.
+    description : str
+        What it does and writes, for ``nanostage NAME --help``.
+    examples : sequence of str
+        Command lines (each optionally followed by ``  # what it does``); at least one.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The subcommand's parser (a :class:`Parser` with :class:`HelpFormatter`).
+    """
+    if not examples:
+        raise ValueError(f"subcommand {name!r}: give at least one example")
+    epilog = "examples:\n" + "\n".join(f"  {line}" for line in examples)
+    return sub.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog,
+        formatter_class=HelpFormatter,
+    )
+
+
+def add_seed(parser: argparse.ArgumentParser) -> None:
+    """The ``--seed`` option every simulating command has.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    parser.add_argument(
+        "--seed",
+        type=number(0, 2**32 - 1, integer=True),
+        default=0,
+        help="noise seed, an integer in [0, 2^32 - 1]: the same seed gives the same results",
+    )
+
+
+def add_out(parser: argparse.ArgumentParser, default: str, what: str) -> None:
+    """The ``--out`` option: the output folder, new or written by an earlier run.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    default : str
+        The folder used without ``--out`` (relative to the working directory).
+    what : str
+        What is written there, for the help text.
+    """
+    parser.add_argument(
+        "--out",
+        type=out_dir,
+        default=Path(default),
+        metavar="DIR",
+        help=f"output folder for {what}; must be new, empty or written by an earlier run "
+        "(it is replaced whole)",
+    )
+
+
 class Parser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors raise :class:`UsageError` (no usage block).
 
@@ -36,6 +164,7 @@ class Parser(argparse.ArgumentParser):
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", HelpFormatter)
         super().__init__(*args, **kwargs)
         # no option of nanostage looks like a number, so this is safe
         self._negative_number_matcher = _AnyNumber()
@@ -99,7 +228,11 @@ def existing_file(value: str) -> Path:
 
 
 class Progress:
-    """A one-line progress bar on standard error (silent when it is not a terminal).
+    """Progress on standard error: a one-line bar on a terminal, plain lines otherwise.
+
+    On a pipe or in a log file (not a terminal) each step prints one line
+    ``label 3/27: text`` at once (flushed), at most one a second but always the last, so
+    a long run shows it is alive without flooding the log.
 
     Parameters
     ----------
@@ -109,6 +242,9 @@ class Progress:
         Shown before the bar.
     """
 
+    #: least time between two plain lines (s)
+    LINE_INTERVAL_S = 1.0
+
     def __init__(self, total: int, label: str) -> None:
         import sys
 
@@ -117,6 +253,7 @@ class Progress:
         self.done = 0
         self.stream = sys.stderr
         self.enabled = self.stream.isatty()
+        self._last = -math.inf
 
     def step(self, text: str = "") -> None:
         """Advance by one and redraw.
@@ -126,8 +263,15 @@ class Progress:
         text : str
             What just finished, shown after the bar.
         """
+        import time
+
         self.done += 1
         if not self.enabled:
+            now = time.monotonic()
+            if self.done >= self.total or now - self._last >= self.LINE_INTERVAL_S:
+                self._last = now
+                self.stream.write(f"{self.label} {self.done}/{self.total}: {text}\n")
+                self.stream.flush()
             return
         width = 30
         filled = round(width * self.done / self.total)
@@ -136,6 +280,35 @@ class Progress:
         if self.done >= self.total:
             self.stream.write("\n")
         self.stream.flush()
+
+    def note(self, text: str) -> None:
+        """One line of what is being done now (e.g. a stage of a pipeline), flushed.
+
+        Parameters
+        ----------
+        text : str
+            The line.
+        """
+        if self.enabled and 0 < self.done < self.total:
+            self.stream.write("\n")
+        self.stream.write(f"{self.label}: {text}\n")
+        self.stream.flush()
+
+
+def file_link(path) -> str:
+    """A ``file://`` URL of ``path`` (absolute), which terminals show as a link.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A file.
+
+    Returns
+    -------
+    str
+        The URL.
+    """
+    return Path(path).resolve().as_uri()
 
 
 def add_preset_option(parser) -> None:

@@ -8,8 +8,12 @@ from typing import Any
 
 from ._common import (
     Progress,
+    add_command,
+    add_out,
     add_preset_option,
+    add_seed,
     existing_file,
+    file_link,
     load_stages,
     number,
     out_dir,
@@ -79,9 +83,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         )
     figures = sum(len(section.figures) for section in done.sections)
     print(
-        f"wrote {args.out}/report.html, summary.json, sine_nrmse.csv, linear.csv and "
-        f"{figures} figures ({rep.wall_time_s:.1f} s of simulation)"
+        f"wrote {args.out}/: report.html, summary.json, sine_nrmse.csv, linear.csv and "
+        f"{figures} figures (paper study: {rep.wall_time_s:.1f} s wall time)"
     )
+    print(f"report: {file_link(Path(args.out) / 'report.html')}")
     return 0
 
 
@@ -112,7 +117,23 @@ def add_parser(sub) -> None:
     from .. import presets
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    rep = sub.add_parser("reproduce", help="the founding paper's study: tables, figures, report")
+    rep = add_command(
+        sub,
+        "reproduce",
+        help="the founding paper's study: tables, figures, report",
+        description=(
+            "Runs the founding paper's whole study on the stage: 12 sines (0.5, 1, 1.5 Hz x\n"
+            "1000 to 10000 nm) with the PID alone and with the observer, the 10 mm linear move\n"
+            "with each controller, and the constant-R study at speed. Writes sine_nrmse.csv,\n"
+            "linear.csv, the counterparts of the paper's Figs. 3-10, summary.json and\n"
+            "report.html (one offline file: every result beside the paper's, with a verdict)."
+        ),
+        examples=[
+            "nanostage reproduce                       # default stage, all CPUs, ./reproduction",
+            "nanostage reproduce --stage my_stage.toml --bandwidth-hz 120 --out my-study",
+            "nanostage reproduce --observer-config tuning/observer.toml --workers 2",
+        ],
+    )
     rep.add_argument(
         "--stage",
         type=existing_file,
@@ -133,7 +154,7 @@ def add_parser(sub) -> None:
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`); default: the paper's Q, R",
+        help="observer.toml (from `nanostage tune`) (default: the paper's Q, R)",
     )
     rep.add_argument(
         "--bandwidth-hz",
@@ -141,12 +162,12 @@ def add_parser(sub) -> None:
         default=None,
         help=f"PID crossover (Hz; default {DEFAULT_BANDWIDTH_HZ:g}, or the --preset's)",
     )
-    rep.add_argument("--seed", type=number(0, 2**32 - 1, integer=True), default=0)
+    add_seed(rep)
     rep.add_argument(
         "--workers",
         type=number(1, 64, integer=True),
         default=None,
-        help="processes (default: the CPU count)",
+        help="worker processes, 1 to 64 (default: the CPU count)",
     )
-    rep.add_argument("--out", type=out_dir, default=Path("reproduction"))
+    add_out(rep, "reproduction", "the tables, figures, summary.json and report.html")
     rep.set_defaults(func=_cmd_reproduce)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,6 +27,27 @@ SIGNALS: dict[str, str] = {
     "friction_estimate": "N",
     "innovation": "m",
 }
+
+
+def column_name(name: str, unit: str) -> str:
+    """A file's column name for a signal: ``name_unit``, as every nanostage file writes it.
+
+    ``("t", "s")`` -> ``t_s``, ``("velocity", "m/s")`` -> ``velocity_m_s``,
+    ``("current", "A")`` -> ``current_a`` (the convention of ``estimate.csv`` too).
+
+    Parameters
+    ----------
+    name : str
+        The signal.
+    unit : str
+        Its SI unit.
+
+    Returns
+    -------
+    str
+        The column name.
+    """
+    return f"{name}_{unit.replace('/', '_').lower()}"
 
 
 def verdict_summary(v: Verdicts) -> dict[str, Any]:
@@ -127,12 +149,23 @@ class SimulationResult:
     planned_samples: int = 0
 
     def __repr__(self) -> str:
+        # a summary, as python-control's TimeResponseData prints one: no arrays
+        signals = [
+            f.name
+            for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        ]
         t_end = float(self.t[-1]) if self.t.size else 0.0
         verdict = "stable" if self.stable else f"unstable ({self.reason})"
+        try:
+            nrmse = f"{self.nrmse(self.metric_start):.3g} %"
+        except (ValueError, ZeroDivisionError, IndexError):
+            nrmse = "n/a"
         return (
             f"SimulationResult({self.t.size} samples, 0 to {t_end:.6g} s, {verdict}, "
-            f"limit_cycle={self.limit_cycle}, tracking={self.tracking} "
-            f"from t = {self.metric_start:g} s, observer={self.metadata.get('observer')!r})"
+            f"NRMSE {nrmse}, limit_cycle={self.limit_cycle}, tracking={self.tracking} "
+            f"from t = {self.metric_start:g} s, observer={self.metadata.get('observer')!r}; "
+            f"signals {', '.join(signals)})"
         )
 
     def verdicts(self, start: float | None = None) -> Verdicts:
@@ -224,7 +257,7 @@ class SimulationResult:
         return {name: getattr(self, name) for name in SIGNALS}
 
     def to_frame(self):
-        """The signals as a pandas DataFrame, columns named ``name [unit]``.
+        """The signals as a pandas DataFrame, columns ``name_unit`` (``t_s``, ``position_m``).
 
         Returns
         -------
@@ -235,7 +268,7 @@ class SimulationResult:
             import pandas as pd
         except ImportError:  # pragma: no cover - depends on the environment
             raise ImportError("to_frame needs pandas: pip install 'nanostage[frame]'") from None
-        return pd.DataFrame({f"{n} [{u}]": getattr(self, n) for n, u in SIGNALS.items()})
+        return pd.DataFrame({column_name(n, u): getattr(self, n) for n, u in SIGNALS.items()})
 
     def summary(self, start: float = 0.0) -> dict[str, Any]:
         """Headline figures in the units users read: nm, %.
@@ -268,7 +301,7 @@ class SimulationResult:
         }
 
     def write_csv(self, path: str | Path) -> Path:
-        """Write the signals to ``path`` as CSV (header ``name [unit]``), atomically.
+        """Write the signals to ``path`` as CSV (header ``t_s,reference_m,...``), atomically.
 
         Parameters
         ----------
@@ -282,7 +315,7 @@ class SimulationResult:
         """
         import io
 
-        header = ",".join(f"{n} [{u}]" for n, u in SIGNALS.items())
+        header = ",".join(column_name(n, u) for n, u in SIGNALS.items())
         data = np.column_stack([getattr(self, n) for n in SIGNALS])
         buf = io.StringIO()
         np.savetxt(buf, data, delimiter=",", header=header, comments="", fmt="%.10g")

@@ -35,7 +35,7 @@ STUDIES: tuple[Study, ...] = (
     LoopAnalysisStudy(),
 )
 
-TITLE = "nanostage: the founding paper's study, reproduced"
+TITLE = "nanostage reproduce: the founding paper's study on the simulated stage"
 
 
 @dataclass(frozen=True)
