@@ -7,6 +7,11 @@ pool itself, forked where the platform allows it (the workers inherit the numba 
 compiled or loaded here, instead of compiling them again), or runs in this process for
 ``workers=1``. The result of each item depends only on the item, so the results do not
 depend on the number of workers.
+
+:func:`dask_executor` gives the same interface on dask.distributed: a client of an existing
+scheduler (``tcp://HOST:8786``), or of a :class:`distributed.LocalCluster` of worker
+processes started here. Studies take an executor, never a pool: ``reproduce``, ``tune``
+and ``sweep`` run unchanged on this machine or on a cluster.
 """
 
 from __future__ import annotations
@@ -142,6 +147,77 @@ def process_pool(workers: int | None = None) -> Iterator[Executor | None]:
             proc.join(timeout=1.0)
         raise
     pool.shutdown(wait=True)
+
+
+#: seconds to wait for a scheduler given by address
+CONNECT_TIMEOUT_S = 10.0
+
+
+def _distributed():
+    try:
+        import distributed
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ImportError(
+            "running on Dask needs dask.distributed: pip install 'nanostage[sweep]'"
+        ) from None
+    return distributed
+
+
+@contextmanager
+def dask_executor(scheduler: str | None = None, workers: int | None = None) -> Iterator[Executor]:
+    """A :class:`concurrent.futures.Executor` on dask.distributed (``Client.get_executor()``).
+
+    A task whose worker is lost (its process or machine dies) is run again on another
+    worker by the scheduler; an exception raised by the task itself reaches ``result()``.
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        Address of a running scheduler (``tcp://HOST:8786``); without it a
+        ``LocalCluster`` of ``workers`` processes, one thread each, is started here and
+        shut down on exit.
+    workers : int, optional
+        Processes of the local cluster, 1 to 64 (the CPU count if omitted); ignored with
+        ``scheduler``.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        The client's executor; ``executor.client`` is the :class:`distributed.Client`.
+
+    Raises
+    ------
+    ValueError
+        The scheduler cannot be reached within :data:`CONNECT_TIMEOUT_S` (the message
+        names the address).
+    """
+    import logging
+
+    distributed = _distributed()
+    cluster = None
+    if scheduler is None:
+        cluster = distributed.LocalCluster(
+            n_workers=worker_count(workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
+        client = distributed.Client(cluster)
+    else:
+        try:
+            client = distributed.Client(scheduler, timeout=CONNECT_TIMEOUT_S)
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise ValueError(
+                f"--scheduler {scheduler!r}: cannot connect within {CONNECT_TIMEOUT_S:g} s "
+                f"({type(exc).__name__}: {exc})"
+            ) from None
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 def _worker_signals(parent: int) -> None:

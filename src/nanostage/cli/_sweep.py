@@ -1,0 +1,137 @@
+"""``nanostage sweep``: Monte Carlo and grid sweeps over the plant's uncertain parameters."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ._common import UsageError, existing_file, number, out_dir
+
+_MISSING = (
+    "nanostage sweep needs dask.distributed, pyarrow and tqdm: pip install 'nanostage[sweep]'"
+)
+
+
+def _need_dependencies() -> None:
+    try:
+        import distributed  # noqa: F401
+        import pyarrow  # noqa: F401
+        import tqdm  # noqa: F401
+    except ImportError:
+        raise UsageError(_MISSING) from None
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    _need_dependencies()
+    from tqdm import tqdm
+
+    from ..parallel import dask_executor
+    from ..studies.sweep import BatchesFailedError, load, partial_dir, run_sweep
+
+    spec = load(args.spec)
+    bar = tqdm(
+        total=spec.total_runs,
+        unit="run",
+        desc="sweep",
+        disable=not sys.stderr.isatty(),
+        dynamic_ncols=True,
+        smoothing=0.1,
+    )
+
+    def progress(done: int, total: int) -> None:
+        if bar.n == 0 and done:
+            bar.reset(total)
+            bar.update(done)  # found on disk: the ETA counts only what runs now
+            bar.unpause()
+            return
+        bar.update(done - bar.n)
+
+    try:
+        with dask_executor(args.scheduler, args.workers) as executor:
+            result = run_sweep(spec, args.out, executor=executor, progress=progress)
+    except BatchesFailedError as exc:
+        bar.close()
+        print(f"nanostage: error: {exc} (kept in {partial_dir(args.out)})", file=sys.stderr)
+        return 1
+    finally:
+        bar.close()
+    print(
+        f"{'compensator':<18} {'runs':>7} {'unstable':>9} "
+        f"{'p50 %':>9} {'p95 %':>9} {'p99 %':>9} {'max %':>9}"
+    )
+    for name, s in result.summary["compensators"].items():
+
+        def f(x):
+            return "-" if x is None else f"{x:.4g}"
+
+        print(
+            f"{name:<18} {s['runs']:>7} {100 * s['unstable_fraction']:>8.2f}% "
+            f"{f(s['p50_nrmse_percent']):>9} {f(s['p95_nrmse_percent']):>9} "
+            f"{f(s['p99_nrmse_percent']):>9} {f(s['max_nrmse_percent']):>9}"
+        )
+    resumed = spec.batches - result.batches_run
+    print(
+        f"wrote {args.out}/runs.parquet, summary.json, report.html and figures "
+        f"({spec.total_runs} runs in {spec.batches} batches, {resumed} found on disk, "
+        f"{result.wall_time_s:.1f} s)"
+    )
+    return 0
+
+
+def scheduler_address(text: str) -> str:
+    """An argparse type: a Dask scheduler address (``tcp://HOST:PORT``, ``HOST:PORT``)."""
+    text = text.strip()
+    if not text or any(c.isspace() for c in text):
+        raise argparse.ArgumentTypeError(
+            f"must be a scheduler address such as tcp://HOST:8786, got {text!r}"
+        )
+    return text
+
+
+def add_scheduler_option(parser) -> None:
+    """The ``--scheduler`` option shared by sweep, reproduce and tune.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    parser.add_argument(
+        "--scheduler",
+        type=scheduler_address,
+        default=None,
+        metavar="ADDRESS",
+        help="run on the Dask scheduler at ADDRESS (tcp://HOST:8786); default: on this machine",
+    )
+
+
+def add_parser(sub) -> None:
+    """Register ``nanostage sweep`` on the subparsers ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommand registry of the main parser.
+    """
+    sw = sub.add_parser(
+        "sweep", help="Monte Carlo / grid sweep over uncertain plant parameters (Dask)"
+    )
+    sw.add_argument(
+        "spec", type=existing_file, metavar="SPEC.toml", help="the sweep (docs/sweeps.md)"
+    )
+    sw.add_argument(
+        "--out",
+        type=out_dir,
+        default=Path("sweep-output"),
+        help="output folder (default sweep-output); a killed sweep resumes into it",
+    )
+    add_scheduler_option(sw)
+    sw.add_argument(
+        "--workers",
+        type=number(1, 64, integer=True),
+        default=None,
+        help="worker processes of the local Dask cluster (default: the CPU count); "
+        "ignored with --scheduler",
+    )
+    sw.set_defaults(func=_cmd_sweep)

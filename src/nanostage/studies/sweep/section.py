@@ -1,0 +1,74 @@
+"""The sweep's section of ``report.html`` (a :class:`~nanostage.report.html.Section`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ...report.html import Figure, Section, escape, params, table
+from .spec import SweepSpec
+
+
+def _pct(x: float | None, digits: int = 4) -> str:
+    return "-" if x is None else f"{x:.{digits}g}"
+
+
+def sweep_section(spec: SweepSpec, summary: dict[str, Any], figures: tuple[Figure, ...]) -> Section:
+    """The section: what was swept, the NRMSE percentiles per compensator, the reasons
+    runs were not stable, and the figures.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    summary : dict
+        :func:`~.analysis.summarize`'s result.
+    figures : tuple of Figure
+        The figures written.
+
+    Returns
+    -------
+    Section
+        Self-contained HTML.
+    """
+    items = [
+        ("spec", spec.source),
+        ("spec hash", summary["spec_hash"][:16]),
+        (
+            "runs",
+            f"{summary['runs']} ({spec.plants} plants x {len(spec.compensators)} compensators "
+            f"x {len(spec.trajectories)} trajectories)",
+        ),
+        ("seed", str(spec.seed)),
+        ("PID crossover", f"{spec.bandwidth_hz:g} Hz, designed on the nominal stage"),
+    ]
+    items += [(f"uncertain {n}", d.describe()) for n, d in spec.uncertain]
+    parts = [
+        "<p>Every sampled plant is run with every compensator on every trajectory; the "
+        "controllers (PID and compensators) are designed on the nominal stage only. "
+        "Percentiles are of the NRMSE (paper eq. 8) of the stable runs; the unstable "
+        "fraction counts every run that diverged, saturated or failed.</p>",
+        params(items),
+    ]
+    header = ["trajectory", "compensator", "runs", "unstable", "p50 %", "p95 %", "p99 %", "max %"]
+    rows = []
+    for t, by_comp in summary["by_trajectory"].items():
+        for c, s in by_comp.items():
+            frac = s["unstable_fraction"]
+            rows.append(
+                [
+                    (escape(t), ""),
+                    (escape(c), ""),
+                    (str(s["runs"]), "num"),
+                    ("-" if frac is None else f"{100 * frac:.2f} %", "num"),
+                    (_pct(s["p50_nrmse_percent"]), "num"),
+                    (_pct(s["p95_nrmse_percent"]), "num"),
+                    (_pct(s["p99_nrmse_percent"]), "num"),
+                    (_pct(s["max_nrmse_percent"]), "num"),
+                ]
+            )
+    parts.append(table("sweep-summary", header, rows))
+    if summary["reasons"]:
+        reason_rows = [[(escape(r), ""), (str(n), "num")] for r, n in summary["reasons"].items()]
+        parts.append("<h3>Why runs were not stable</h3>")
+        parts.append(table("sweep-reasons", ["reason", "runs"], reason_rows))
+    return Section("Robustness sweep", "\n".join(parts), figures)

@@ -1,0 +1,585 @@
+"""The sweep specification (TOML): nominal stage, compensators, trajectories, spreads.
+
+Layout (``docs/sweeps.md`` documents every key; ``examples/09_sweep.toml`` is one)::
+
+    runs = 200                  # random draws (per grid point when there are grids)
+    seed = 1
+    compensators = ["pid", "kalman"]
+    stage = "stage.toml"        # optional: the nominal stage (default Stage.default())
+    [trajectory]                # or [[trajectories]] for several
+    kind = "sine"
+    amplitude_nm = 2000
+    frequency_hz = 0.5
+    duration_s = 2
+    [uncertain.mass]
+    distribution = "uniform"
+    low = 8.0
+    high = 12.0
+
+Every key is checked; an unknown key or a bad value raises ``ValueError`` naming the key,
+the value and what is allowed. Plants are numbered ``0 .. plants - 1``
+(:attr:`SweepSpec.plants` = ``runs`` x the product of the grid sizes); plant ``p`` sits
+at grid point ``p // runs`` and its random draws come from
+``SeedSequence(seed, spawn_key=(p, ...))`` (see :mod:`.sampling`), so a plant is the same
+whatever the workers, their order or the batching.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ... import _validate as check
+from ..._version import __version__
+from ...compensators import ConstantR, ObserverConfig, VelocityScaledR
+from ...io.tomlfile import read_toml
+from ...stage import Stage
+from ..controllers import DEFAULT_BANDWIDTH_HZ, Controller
+from . import distributions, parameters
+from .distributions import Distribution
+
+#: the command line's --observer names, and what each is among the studies' controllers;
+#: a name of :class:`~nanostage.studies.controllers.Controller` is accepted as it is
+ALIASES = {
+    "none": Controller.PID,
+    "kalman": Controller.PID_KF,
+    "kalman-adaptive": Controller.PID_KF_ADAPTIVE,
+}
+TOP_KEYS = (
+    "runs",
+    "seed",
+    "compensators",
+    "trajectory",
+    "trajectories",
+    "uncertain",
+    "stage",
+    "observer_config",
+    "bandwidth_hz",
+    "batch_size",
+    "worst_cases",
+)
+MAX_RUNS = 1_000_000
+#: most closed-loop runs of one sweep (plants x compensators x trajectories)
+MAX_TOTAL = 10_000_000
+#: longest trajectory of a sweep run (s)
+MAX_DURATION_S = 600.0
+#: shortest amplitude or distance (nm), as the command line's
+MIN_LENGTH_NM = 1e-3
+#: runs per batch the default batch size aims at: about 0.1 to 1 s of work per task
+BATCH_RUNS = 64
+#: batches the default batch size aims at: enough for the progress bar and resuming
+BATCH_COUNT = 64
+
+_SINE_KEYS = {"kind", "name", "amplitude_nm", "frequency_hz", "duration_s"}
+_LINEAR_KEYS = {
+    "kind",
+    "name",
+    "distance_nm",
+    "max_velocity_nm_s",
+    "max_acceleration_nm_s2",
+    "max_jerk_nm_s3",
+    "dwell_s",
+    "return_trip",
+    "duration_s",
+}
+
+
+@dataclass(frozen=True)
+class TrajectorySpec:
+    """One reference trajectory of the sweep, as ``nanostage simulate`` builds it.
+
+    Parameters
+    ----------
+    kind : str
+        ``"sine"`` or ``"linear"``.
+    name : str
+        Label in ``runs.parquet``.
+    values : tuple of (str, float or bool)
+        The trajectory's keys in command-line units (nm, Hz, s), defaults filled in.
+    """
+
+    kind: str
+    name: str
+    values: tuple[tuple[str, Any], ...]
+
+    def get(self, key: str) -> Any:
+        """The value of ``key``."""
+        return dict(self.values)[key]
+
+    def build(self, rate: float):
+        """The reference, the last control instant and the start of the metric window.
+
+        As ``nanostage simulate``: a sine runs ``duration_s`` (two periods if omitted)
+        and is evaluated from its second period on when it lasts two periods or more; a
+        linear move is evaluated over its whole length.
+
+        Parameters
+        ----------
+        rate : float
+            The control rate (Hz).
+
+        Returns
+        -------
+        reference : Trajectory
+            Sampled at ``rate``.
+        end : float
+            Simulated time (s).
+        start : float
+            Start of the metric window (s).
+        """
+        from ...trajectory import move_duration, point_to_point, sine
+        from ...trajectory._trajectory import grid_count
+
+        v = dict(self.values)
+        nm = 1e-9
+        if self.kind == "sine":
+            duration = v["duration_s"]
+            n = round(duration * rate)
+            ref = sine(v["amplitude_nm"] * nm, v["frequency_hz"], duration, rate)
+            period = 1.0 / v["frequency_hz"]
+            start = period if n / rate >= 2 * period else 0.0
+            return ref, (n - 1) / rate, start
+        move = (
+            v["distance_nm"] * nm,
+            v["max_velocity_nm_s"] * nm,
+            v["max_acceleration_nm_s2"] * nm,
+            v["max_jerk_nm_s3"] * nm,
+        )
+        rests = {
+            "dwell": v["dwell_s"],
+            "return_trip": v["return_trip"],
+            "origin_dwell": v["dwell_s"],
+        }
+        duration = move_duration(*move, **rests)
+        ref = point_to_point(*move, rate, **rests)
+        end = (grid_count(duration, rate) - 1) / rate
+        if v["duration_s"] is not None:
+            end = max(end, v["duration_s"])
+        return ref, end, 0.0
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep.
+
+    Parameters
+    ----------
+    runs : int
+        Random draws per grid point (1 to 1e6).
+    seed : int
+        Root of every run's seed (0 to 2**32 - 1).
+    compensators : tuple of str
+        Names as given (``"pid"``, ``"kalman"``, ...).
+    trajectories : tuple of TrajectorySpec
+        The references.
+    uncertain : tuple of (str, Distribution)
+        Parameter name and spread, in the spec's order.
+    stage : Stage
+        The nominal stage: every controller is designed on it; the plants are it with
+        the sampled parameters set.
+    bandwidth_hz : float
+        PID crossover (Hz).
+    observer : ObserverConfig
+        Observer tuning with constant R.
+    adaptive : ObserverConfig
+        Observer tuning with velocity-scaled R.
+    batch_size : int
+        Plants per task (each runs every compensator and trajectory).
+    worst_cases : int
+        Worst runs per compensator whose traces the report shows.
+    source : str
+        Where the spec came from.
+    """
+
+    runs: int
+    seed: int
+    compensators: tuple[str, ...]
+    trajectories: tuple[TrajectorySpec, ...]
+    uncertain: tuple[tuple[str, Distribution], ...]
+    stage: Stage
+    bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ
+    observer: ObserverConfig = field(default_factory=ObserverConfig.paper)
+    adaptive: ObserverConfig = field(default_factory=lambda: ObserverConfig.paper(True))
+    batch_size: int = 1
+    worst_cases: int = 3
+    source: str = "spec"
+
+    @property
+    def grid(self) -> tuple[tuple[str, Distribution], ...]:
+        """The grid axes, in the spec's order."""
+        return tuple((n, d) for n, d in self.uncertain if d.is_grid)
+
+    @property
+    def grid_points(self) -> int:
+        """Product of the grid sizes (1 without grids)."""
+        return math.prod(len(d.values) for _, d in self.grid)
+
+    @property
+    def plants(self) -> int:
+        """Sampled plants: ``runs`` x :attr:`grid_points`."""
+        return self.runs * self.grid_points
+
+    @property
+    def runs_per_plant(self) -> int:
+        """Closed-loop runs per plant: compensators x trajectories."""
+        return len(self.compensators) * len(self.trajectories)
+
+    @property
+    def total_runs(self) -> int:
+        """Rows of ``runs.parquet``."""
+        return self.plants * self.runs_per_plant
+
+    @property
+    def batches(self) -> int:
+        """Tasks: ``ceil(plants / batch_size)``."""
+        return -(-self.plants // self.batch_size)
+
+    def controller(self, name: str) -> Controller:
+        """The studies' controller label of a compensator name."""
+        return ALIASES.get(name) or Controller(name)
+
+    def canonical(self) -> dict[str, Any]:
+        """Everything that decides the results, as plain JSON values (for the hash).
+
+        Returns
+        -------
+        dict
+            The spec with the nominal stage and observer tunings written out.
+        """
+        return {
+            "nanostage_version": __version__,
+            "runs": self.runs,
+            "seed": self.seed,
+            "compensators": list(self.compensators),
+            "trajectories": [
+                {"kind": t.kind, "name": t.name, **dict(t.values)} for t in self.trajectories
+            ],
+            "uncertain": {n: d.to_dict() for n, d in self.uncertain},
+            "stage": self.stage.to_dict(),
+            "bandwidth_hz": self.bandwidth_hz,
+            "observer": self.observer.to_dict(),
+            "adaptive": self.adaptive.to_dict(),
+            "batch_size": self.batch_size,
+        }
+
+    def digest(self) -> str:
+        """SHA-256 of :meth:`canonical`: a resumed sweep must have the same.
+
+        Returns
+        -------
+        str
+            Hex digest.
+        """
+        text = json.dumps(self.canonical(), sort_keys=True, default=str, allow_nan=True)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def default_batch_size(plants: int, runs_per_plant: int) -> int:
+    """Plants per task: about :data:`BATCH_COUNT` tasks, at most :data:`BATCH_RUNS`
+    closed-loop runs each (so a task lasts well above the scheduler's ~ms per task and
+    a resumed sweep loses little).
+
+    Parameters
+    ----------
+    plants : int
+        Plants of the sweep.
+    runs_per_plant : int
+        Compensators x trajectories.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    by_count = -(-plants // BATCH_COUNT)
+    cap = max(1, BATCH_RUNS // runs_per_plant)
+    return max(1, min(by_count, cap))
+
+
+def _number(
+    key: str, value: Any, low: float, high: float, unit: str = "", low_open: bool = False
+) -> float:
+    return check.in_range(key, value, low, high, unit, low_open=low_open)
+
+
+def _trajectory(key: str, table: Any, index: int) -> TrajectorySpec:
+    if not isinstance(table, dict):
+        raise ValueError(f"{key} must be a table, got {table!r}")
+    kind = table.get("kind", "sine")
+    if kind not in ("sine", "linear"):
+        raise ValueError(f"{key}.kind must be 'sine' or 'linear', got {kind!r}")
+    allowed = _SINE_KEYS if kind == "sine" else _LINEAR_KEYS
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise ValueError(
+            f"{key}: unknown key(s) {', '.join(unknown)} for kind {kind!r} "
+            f"(allowed: {', '.join(sorted(allowed))})"
+        )
+    v: dict[str, Any] = {}
+    if kind == "sine":
+        v["amplitude_nm"] = _number(
+            f"{key}.amplitude_nm", table.get("amplitude_nm", 2000.0), MIN_LENGTH_NM, 1e8, "nm"
+        )
+        v["frequency_hz"] = _number(
+            f"{key}.frequency_hz", table.get("frequency_hz", 0.5), 0, 100, "Hz", True
+        )
+        default = 2.0 / v["frequency_hz"]
+        v["duration_s"] = _number(
+            f"{key}.duration_s", table.get("duration_s", default), 0, MAX_DURATION_S, "s", True
+        )
+        label = f"sine {v['amplitude_nm']:g} nm {v['frequency_hz']:g} Hz"
+    else:
+        v["distance_nm"] = check.finite(f"{key}.distance_nm", table.get("distance_nm", 1e7), "nm")
+        if not MIN_LENGTH_NM <= abs(v["distance_nm"]) <= 1e9:
+            raise ValueError(
+                f"{key}.distance_nm must be {MIN_LENGTH_NM:g} to 1e9 nm in magnitude, "
+                f"got {v['distance_nm']!r}"
+            )
+        for name, default, high in (
+            ("max_velocity_nm_s", 4e5, 1e9),
+            ("max_acceleration_nm_s2", 2e6, 1e10),
+            ("max_jerk_nm_s3", 3e5, 1e12),
+        ):
+            v[name] = _number(f"{key}.{name}", table.get(name, default), 1e-3, high, "nm")
+        v["dwell_s"] = _number(f"{key}.dwell_s", table.get("dwell_s", 1.0), 0, 600, "s")
+        ret = table.get("return_trip", True)
+        if not isinstance(ret, bool):
+            raise ValueError(f"{key}.return_trip must be true or false, got {ret!r}")
+        v["return_trip"] = ret
+        dur = table.get("duration_s")
+        v["duration_s"] = (
+            None if dur is None else _number(f"{key}.duration_s", dur, 0, MAX_DURATION_S, "s", True)
+        )
+        label = f"linear {v['distance_nm']:g} nm" + (" with return" if ret else "")
+    name = table.get("name", label)
+    if not isinstance(name, str) or not name.strip():
+        raise ValueError(f"{key}.name must be a non-empty string, got {name!r}")
+    spec = TrajectorySpec(kind, name, tuple(v.items()))
+    if kind == "linear":
+        from ...trajectory import move_duration
+
+        move = [
+            v[k] * 1e-9
+            for k in (
+                "distance_nm",
+                "max_velocity_nm_s",
+                "max_acceleration_nm_s2",
+                "max_jerk_nm_s3",
+            )
+        ]
+        length = move_duration(
+            *move, dwell=v["dwell_s"], return_trip=v["return_trip"], origin_dwell=v["dwell_s"]
+        )
+        if length > MAX_DURATION_S:
+            raise ValueError(
+                f"{key}: the move lasts {length:.6g} s, above the limit of {MAX_DURATION_S:g} s"
+            )
+        if v["duration_s"] is not None and v["duration_s"] < length:
+            raise ValueError(
+                f"{key}.duration_s must be >= the move's duration ({length:.3f} s), "
+                f"got {v['duration_s']:g}"
+            )
+    return spec
+
+
+def _compensators(value: Any) -> tuple[str, ...]:
+    allowed = list(ALIASES) + [c.value for c in Controller]
+    if not isinstance(value, list) or not value:
+        raise ValueError(
+            f"compensators must be a non-empty list of names ({', '.join(allowed)}), got {value!r}"
+        )
+    names: list[str] = []
+    for i, name in enumerate(value):
+        if not isinstance(name, str) or (
+            name not in ALIASES and name not in {c.value for c in Controller}
+        ):
+            raise ValueError(f"compensators[{i}] must be one of {', '.join(allowed)}, got {name!r}")
+        label = ALIASES.get(name) or Controller(name)
+        if any((ALIASES.get(n) or Controller(n)) is label for n in names):
+            raise ValueError(f"compensators[{i}]: {name!r} repeats a compensator already listed")
+        names.append(name)
+    return tuple(names)
+
+
+def _observer_configs(path: Path | None) -> tuple[ObserverConfig, ObserverConfig]:
+    if path is None:
+        return ObserverConfig.paper(), ObserverConfig.paper(adaptive=True)
+    cfg = ObserverConfig.from_toml(path)
+    law = cfg.r_schedule
+    if not isinstance(law, VelocityScaledR):
+        law = ObserverConfig.paper(adaptive=True).r_schedule
+    return ObserverConfig(cfg.Q, cfg.R, ConstantR()), ObserverConfig(cfg.Q, cfg.R, law)
+
+
+def _relative(base: Path | None, key: str, value: Any) -> Path:
+    if not isinstance(value, str) or not value:
+        raise ValueError(f"{key} must be a file name (a string), got {value!r}")
+    path = Path(value)
+    if not path.is_absolute() and base is not None:
+        path = base / path
+    if not path.is_file():
+        raise ValueError(f"{key}: {str(path)!r} is not a readable file")
+    return path
+
+
+def from_dict(data: dict[str, Any], source: str = "spec", base: Path | None = None) -> SweepSpec:
+    """Build a :class:`SweepSpec` from the TOML tables, checking every key.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed TOML.
+    source : str
+        Where it came from (the file), for error messages.
+    base : pathlib.Path, optional
+        Folder that relative file names (``stage``, ``observer_config``) start from.
+
+    Returns
+    -------
+    SweepSpec
+        The validated spec.
+
+    Raises
+    ------
+    ValueError
+        ``"SOURCE: KEY ..."`` naming the key, the value and what is allowed.
+    """
+    try:
+        return _from_dict(data, source, base)
+    except ValueError as exc:
+        raise ValueError(f"{source}: {exc}") from None
+
+
+def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpec:
+    unknown = sorted(set(data) - set(TOP_KEYS))
+    if unknown:
+        raise ValueError(f"unknown key(s) {', '.join(unknown)} (allowed: {', '.join(TOP_KEYS)})")
+    stage_value = data.get("stage")
+    if stage_value is None:
+        stage = Stage.default()
+    elif isinstance(stage_value, dict):
+        stage = Stage.from_dict(stage_value, source="stage")
+    else:
+        stage = Stage.from_toml(_relative(base, "stage", stage_value))
+    oc = data.get("observer_config")
+    observer, adaptive = _observer_configs(
+        None if oc is None else _relative(base, "observer_config", oc)
+    )
+    runs = check.integer("runs", data.get("runs", 1), 1, MAX_RUNS)
+    seed = check.integer("seed", data.get("seed", 0), 0, 2**32 - 1)
+    if "compensators" not in data:
+        raise ValueError('compensators is required (a list such as ["pid", "kalman"])')
+    compensators = _compensators(data["compensators"])
+    if "trajectory" in data and "trajectories" in data:
+        raise ValueError("give [trajectory] or [[trajectories]], not both")
+    if "trajectories" in data:
+        tables = data["trajectories"]
+        if not isinstance(tables, list) or not tables:
+            raise ValueError(f"trajectories must be a non-empty array of tables, got {tables!r}")
+        trajectories = tuple(_trajectory(f"trajectories[{i}]", t, i) for i, t in enumerate(tables))
+    else:
+        trajectories = (_trajectory("trajectory", data.get("trajectory", {}), 0),)
+    names = [t.name for t in trajectories]
+    if len(set(names)) != len(names):
+        raise ValueError(f"trajectory names must differ (give each a name), got {names}")
+    bandwidth = check.in_range(
+        "bandwidth_hz", data.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ), 0, 1e9, "Hz", low_open=True
+    )
+    from ...control import PID
+
+    low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
+    if not low <= bandwidth <= high:
+        raise ValueError(
+            f"bandwidth_hz must be in [{low:.3g}, {high:.4g}] Hz for this stage "
+            f"(PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got {bandwidth:g}"
+        )
+    table = data.get("uncertain", {})
+    if not isinstance(table, dict):
+        raise ValueError(f"uncertain must be a table of parameters, got {table!r}")
+    uncertain = []
+    for name, entry in _flatten(table):
+        key = f"uncertain.{name}"
+        try:
+            nominal = parameters.nominal_value(stage, name)
+        except ValueError as exc:
+            raise ValueError(f"{key}: {exc}") from None
+        integer = isinstance(nominal, int) and name not in parameters.DERIVED
+        dist = distributions.parse(key, entry, integer)
+        _check_bounds(key, stage, name, dist)
+        uncertain.append((name, dist))
+    spec = SweepSpec(
+        runs=runs,
+        seed=seed,
+        compensators=compensators,
+        trajectories=trajectories,
+        uncertain=tuple(uncertain),
+        stage=stage,
+        bandwidth_hz=bandwidth,
+        observer=observer,
+        adaptive=adaptive,
+        source=source,
+    )
+    if spec.total_runs > MAX_TOTAL:
+        raise ValueError(
+            f"the sweep has {spec.total_runs} runs (runs x grid points x compensators x "
+            f"trajectories), above the limit of {MAX_TOTAL}"
+        )
+    default = default_batch_size(spec.plants, spec.runs_per_plant)
+    batch = check.integer("batch_size", data.get("batch_size", default), 1, MAX_RUNS)
+    worst = check.integer("worst_cases", data.get("worst_cases", 3), 0, 20)
+    from dataclasses import replace
+
+    return replace(spec, batch_size=batch, worst_cases=worst)
+
+
+def _flatten(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
+    """``[uncertain.friction.coulomb_force]`` parses as nested tables: back to dotted
+    names (a table with a ``distribution`` key is a parameter)."""
+    out = []
+    for key, value in table.items():
+        name = prefix + key
+        if isinstance(value, dict) and "distribution" not in value and value:
+            out.extend(_flatten(value, name + "."))
+        else:
+            out.append((name, value))
+    return out
+
+
+def _check_bounds(key: str, stage: Stage, name: str, dist: Distribution) -> None:
+    """The bounds (or grid values) must make valid plants: refused here, naming the key,
+    rather than in every run."""
+    points = (
+        list(dist.values)
+        if dist.is_grid
+        else [v for v in (dist.low, dist.high) if math.isfinite(v)]
+    )
+    if dist.kind == "lognormal" and dist.low == 0.0:  # not truncated below: never drawn
+        points = points[1:]
+    for value in points:
+        v: float | int = int(value) if dist.integer else value
+        try:
+            parameters.apply(stage, {name: v})
+        except ValueError as exc:
+            what = "value" if dist.is_grid else "bound"
+            raise ValueError(f"{key}: {what} {value:g} makes an invalid plant: {exc}") from None
+
+
+def load(path: str | Path) -> SweepSpec:
+    """Read and validate a sweep spec file.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The TOML file.
+
+    Returns
+    -------
+    SweepSpec
+        The validated spec; relative file names in it start from the file's folder.
+    """
+    path = Path(path)
+    return from_dict(read_toml(path), source=str(path), base=path.parent)
