@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from ._common import Progress, existing_file, load_stages, number, out_dir
+from ._sweep import add_scheduler_option, scheduler_executor
 
 
 def load_configs(path: Path | None):
@@ -40,17 +41,19 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     stage, plant = load_stages(args)
     constant, adaptive = load_configs(args.observer_config)
     bar = Progress(progress_steps(), "reproduce")
-    done = reproduce(
-        stage,
-        plant=plant,
-        config=constant,
-        adaptive=adaptive,
-        bandwidth_hz=args.bandwidth_hz,
-        seed=args.seed,
-        workers=args.workers,
-        progress=bar.step,
-        out=args.out,
-    )
+    with scheduler_executor(args.scheduler) as executor:
+        done = reproduce(
+            stage,
+            plant=plant,
+            config=constant,
+            adaptive=adaptive,
+            bandwidth_hz=args.bandwidth_hz,
+            seed=args.seed,
+            workers=args.workers,
+            executor=executor,
+            progress=bar.step,
+            out=args.out,
+        )
     rep = done["paper"]
     _print_table(rep, done.summary)
     figures = sum(len(section.figures) for section in done.sections)
@@ -113,7 +116,8 @@ def add_parser(sub) -> None:
         "--workers",
         type=number(1, 64, integer=True),
         default=None,
-        help="processes (default: the CPU count)",
+        help="processes (default: the CPU count); ignored with --scheduler",
     )
+    add_scheduler_option(rep)
     rep.add_argument("--out", type=out_dir, default=Path("reproduction"))
     rep.set_defaults(func=_cmd_reproduce)

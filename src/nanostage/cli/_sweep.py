@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Iterator
+from concurrent.futures import Executor
+from contextlib import contextmanager
 from pathlib import Path
 
 from ._common import UsageError, existing_file, number, out_dir
@@ -20,6 +23,36 @@ def _need_dependencies() -> None:
         import tqdm  # noqa: F401
     except ImportError:
         raise UsageError(_MISSING) from None
+
+
+@contextmanager
+def scheduler_executor(address: str | None) -> Iterator[Executor | None]:
+    """The executor of ``--scheduler ADDRESS`` (a Dask client's), or None without it
+    (the command's own local processes).
+
+    Parameters
+    ----------
+    address : str or None
+        The option's value.
+
+    Yields
+    ------
+    concurrent.futures.Executor or None
+        Where the command runs its simulations.
+    """
+    if address is None:
+        yield None
+        return
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise UsageError(
+            "--scheduler needs dask.distributed: pip install 'nanostage[sweep]'"
+        ) from None
+    from ..parallel import dask_executor
+
+    with dask_executor(address) as executor:
+        yield executor
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from ._common import Progress, UsageError, existing_file, load_stages, number, out_dir
+from ._sweep import add_scheduler_option, scheduler_executor
 
 
 def _trajectories(text: str) -> tuple[str, ...]:
@@ -27,16 +28,18 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.budget < 2 and "linear" in args.trajectories:
         raise UsageError("--budget must be >= 2")
     bar = Progress(args.budget, "tune")
-    result = tune(
-        stage,
-        plant=plant,
-        trajectories=args.trajectories,
-        budget=args.budget,
-        seed=args.seed,
-        bandwidth_hz=args.bandwidth_hz,
-        progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
-        out=args.out,
-    )
+    with scheduler_executor(args.scheduler) as executor:
+        result = tune(
+            stage,
+            plant=plant,
+            trajectories=args.trajectories,
+            budget=args.budget,
+            seed=args.seed,
+            bandwidth_hz=args.bandwidth_hz,
+            executor=executor,
+            progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
+            out=args.out,
+        )
     print(f"{'parameter':<22} {'unit':<8} {'paper (start)':>14} {'tuned':>14}")
     for row in result.comparison():
         start = "-" if row["start"] is None else f"{row['start']:.4g}"
@@ -88,5 +91,6 @@ def add_parser(sub) -> None:
         default=DEFAULT_BANDWIDTH_HZ,
         help="PID crossover (Hz)",
     )
+    add_scheduler_option(tune)
     tune.add_argument("--out", type=out_dir, default=Path("tuning"))
     tune.set_defaults(func=_cmd_tune)

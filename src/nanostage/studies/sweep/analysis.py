@@ -25,12 +25,14 @@ def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
-def _stats(nrmse: np.ndarray, stable: np.ndarray) -> dict[str, Any]:
+def _stats(nrmse: np.ndarray, stable: np.ndarray, cycle: np.ndarray) -> dict[str, Any]:
     ok = nrmse[stable & np.isfinite(nrmse)]
     out: dict[str, Any] = {
         "runs": int(nrmse.size),
         "stable_runs": int(ok.size),
         "unstable_fraction": float(np.mean(~stable)) if nrmse.size else None,
+        # stable (bounded) but oscillating: counted apart, their NRMSE is in the percentiles
+        "limit_cycle_fraction": float(np.mean(cycle & stable)) if nrmse.size else None,
     }
     for q in PERCENTILES:
         out[f"p{q}_nrmse_percent"] = _num(float(np.percentile(ok, q))) if ok.size else None
@@ -63,6 +65,7 @@ def summarize(table, spec: SweepSpec) -> dict[str, Any]:
     }
     nrmse = cols["nrmse_percent"].astype(float)
     stable = cols["stable"].astype(bool)
+    cycle = np.asarray(table.column("limit_cycle").to_numpy(zero_copy_only=False), dtype=bool)
     comp = np.asarray(table.column("compensator").to_pylist(), dtype=object)
     traj = np.asarray(table.column("trajectory").to_pylist(), dtype=object)
     reasons: dict[str, int] = {}
@@ -83,13 +86,13 @@ def summarize(table, spec: SweepSpec) -> dict[str, Any]:
     }
     for c in spec.compensators:
         mask = comp == c
-        summary["compensators"][c] = _stats(nrmse[mask], stable[mask])
+        summary["compensators"][c] = _stats(nrmse[mask], stable[mask], cycle[mask])
     for t in spec.trajectories:
         summary["by_trajectory"][t.name] = {}
         summary["sensitivity"][t.name] = {}
         for c in spec.compensators:
             mask = (comp == c) & (traj == t.name)
-            summary["by_trajectory"][t.name][c] = _stats(nrmse[mask], stable[mask])
+            summary["by_trajectory"][t.name][c] = _stats(nrmse[mask], stable[mask], cycle[mask])
             summary["sensitivity"][t.name][c] = sensitivity(table, spec, mask)
     return summary
 
