@@ -32,6 +32,7 @@ PUBLIC_MODULES = [
     "nanostage.studies.constant_r",
     "nanostage.studies.friction_tour",
     "nanostage.studies.tune",
+    "nanostage.studies.sweep",
 ]
 
 

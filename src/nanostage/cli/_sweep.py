@@ -59,36 +59,39 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     _need_dependencies()
     from tqdm import tqdm
 
-    from ..parallel import dask_executor
     from ..studies.sweep import BatchesFailedError, load, partial_dir, run_sweep
 
     spec = load(args.spec)
-    bar = tqdm(
-        total=spec.total_runs,
-        unit="run",
-        desc="sweep",
-        disable=not sys.stderr.isatty(),
-        dynamic_ncols=True,
-        smoothing=0.1,
-    )
+    bars: list = []
 
     def progress(done: int, total: int) -> None:
-        if bar.n == 0 and done:
-            bar.reset(total)
-            bar.update(done)  # found on disk: the ETA counts only what runs now
-            bar.unpause()
+        if not bars:  # the runs found on disk are the start, not part of the rate
+            bars.append(
+                tqdm(
+                    total=total,
+                    initial=done,
+                    unit="run",
+                    desc="sweep",
+                    disable=not sys.stderr.isatty(),
+                    dynamic_ncols=True,
+                    smoothing=0.1,
+                )
+            )
             return
-        bar.update(done - bar.n)
+        bars[0].update(done - bars[0].n)
 
     try:
-        with dask_executor(args.scheduler, args.workers) as executor:
-            result = run_sweep(spec, args.out, executor=executor, progress=progress)
+        result = run_sweep(
+            spec, args.out, workers=args.workers, scheduler=args.scheduler, progress=progress
+        )
     except BatchesFailedError as exc:
-        bar.close()
+        for bar in bars:
+            bar.close()
         print(f"nanostage: error: {exc} (kept in {partial_dir(args.out)})", file=sys.stderr)
         return 1
     finally:
-        bar.close()
+        for bar in bars:
+            bar.close()
     print(
         f"{'compensator':<18} {'runs':>7} {'unstable':>9} "
         f"{'p50 %':>9} {'p95 %':>9} {'p99 %':>9} {'max %':>9}"

@@ -52,6 +52,8 @@ class BatchResult:
     compiled : int
         Loop specialisations the worker compiled instead of loading them from numba's
         cache (0 when the cache is reused).
+    timings : list of float
+        Wall time of each run (s), in run order.
     """
 
     batch: int

@@ -107,7 +107,18 @@ class TrajectorySpec:
     values: tuple[tuple[str, Any], ...]
 
     def get(self, key: str) -> Any:
-        """The value of ``key``."""
+        """The value of ``key``.
+
+        Parameters
+        ----------
+        key : str
+            A key of the trajectory (``amplitude_nm``, ``distance_nm``, ...).
+
+        Returns
+        -------
+        object
+            Its value, defaults filled in.
+        """
         return dict(self.values)[key]
 
     def build(self, rate: float):
@@ -239,7 +250,18 @@ class SweepSpec:
         return -(-self.plants // self.batch_size)
 
     def controller(self, name: str) -> Controller:
-        """The studies' controller label of a compensator name."""
+        """The studies' controller label of a compensator name.
+
+        Parameters
+        ----------
+        name : str
+            A name of :attr:`compensators` (``"kalman"``, ``"pid+kf"``, ...).
+
+        Returns
+        -------
+        Controller
+            The label :func:`~nanostage.studies.controllers.build_controller` takes.
+        """
         return ALIASES.get(name) or Controller(name)
 
     def canonical(self) -> dict[str, Any]:

@@ -215,7 +215,18 @@ class BatchStore:
         return done
 
     def table_of(self, result: BatchResult):
-        """The rows of a batch as an Arrow table in :func:`schema`."""
+        """The rows of a batch as an Arrow table in :func:`schema`.
+
+        Parameters
+        ----------
+        result : BatchResult
+            The batch.
+
+        Returns
+        -------
+        pyarrow.Table
+            Its rows.
+        """
         import pyarrow as pa
 
         return pa.Table.from_pydict(result.rows, schema=self.schema)

@@ -69,6 +69,7 @@ def run_sweep(
     *,
     executor: Executor | None = None,
     workers: int | None = None,
+    scheduler: str | None = None,
     progress: Callable[[int, int], None] | None = None,
     publish: bool = True,
 ) -> SweepResult:
@@ -81,10 +82,13 @@ def run_sweep(
     out : pathlib.Path
         The output folder (see :mod:`.store` for the partial folder beside it).
     executor : concurrent.futures.Executor, optional
-        Where the batches run; a Dask LocalCluster of ``workers`` processes if omitted
-        (:func:`nanostage.parallel.dask_executor`).
+        Where the batches run; if omitted, a Dask client of ``scheduler``, or of a
+        LocalCluster of ``workers`` processes (:func:`nanostage.parallel.dask_executor`),
+        made only when some batch is left to run.
     workers : int, optional
         Processes of that local cluster (the CPU count if omitted).
+    scheduler : str, optional
+        Address of a Dask scheduler to run on instead (``tcp://HOST:8786``).
     progress : callable, optional
         Called as ``progress(runs_done, runs_total)`` once at the start (the runs found on
         disk) and after every batch.
@@ -118,7 +122,7 @@ def run_sweep(
             progress(done_runs, spec.total_runs)
         if todo:
             context = (
-                nullcontext(executor) if executor is not None else dask_executor(workers=workers)
+                nullcontext(executor) if executor is not None else dask_executor(scheduler, workers)
             )
             with context as ex:
                 stats = _run_batches(ex, spec, todo, store, done_runs, progress)
@@ -240,12 +244,11 @@ def draw(result: SweepResult, folder: Path) -> tuple[Figure, ...]:
     if spec.worst_cases:
         worst = analysis.worst_runs(table, spec, spec.worst_cases)
         names = [n for n, _ in spec.uncertain]
-        rows = table.to_pylist()
         traces = {}
         for c, runs in worst.items():
             traces[c] = []
             for r in runs:
-                row = rows[r]
+                row = table.slice(r, 1).to_pylist()[0]
                 label = ", ".join(f"{n} {row[n]:.4g}" for n in names)
                 nrmse = row["nrmse_percent"]
                 label += (
