@@ -6,9 +6,10 @@ observer on plants whose mass is drawn uniformly in [9.5, 10.5] kg.
 - headline: ``--runs`` runs (10,000) on 2 workers, wall time of :func:`run_sweep`
   (batches written to Parquet, not the figures), the cluster's start-up apart;
   target <= 60 s on this 2-core machine;
-- ``--ratio-runs`` runs (2,000) three ways: the bare loop (``simulate`` and the metrics in
-  a plain ``for`` loop in this process, nothing else), the sweep on 1 worker and on 2
-  workers; targets: 2 workers >= 1.7x 1 worker, sweep on 1 worker <= 10 % over the loop;
+- ``--ratio-runs`` runs (2,000) three ways, in ``--rounds`` interleaved rounds (the best
+  of each way is used: the load of a shared machine drifts): the bare loop (``simulate``
+  and the metrics in a plain ``for`` loop in this process, nothing else), the sweep on 1
+  worker and on 2 workers; targets: 2 workers >= 1.7x 1 worker, sweep on 1 worker <= 10 % over the loop;
 - the scheduler's overhead per task (1000 empty tasks through the same executor), the
   first batch of each worker against the others (loading the compiled loop from numba's
   cache, ``compiled`` = specialisations compiled instead of loaded), and the load average
@@ -118,27 +119,36 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=10_000)
     parser.add_argument("--ratio-runs", type=int, default=2_000)
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     load0 = os.getloadavg()
     from nanostage.studies.sweep import run_batch
 
     big, small = make_spec(args.runs), make_spec(args.ratio_runs)
     run_batch(small, 0)  # compile or load the loop here once (and fill numba's cache)
+    times: dict[str, list[float]] = {"bare": [], "one": [], "two": []}
+    stats = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        bare = bare_loop(small)
         lc1, c1, start1 = cluster(1)
-        one, _ = swept(small, c1, folder, "one")
-        c1.close()
-        lc1.close()
         lc2, c2, start2 = cluster(2)
         per_task = task_overhead(c2)
-        two, res_two = swept(small, c2, folder, "two")
+        # the three ways interleaved, round after round: a shared machine's load drifts
+        # over minutes, so each ratio is read from the best round of each way
+        for r in range(args.rounds):
+            times["bare"].append(bare_loop(small))
+            times["one"].append(swept(small, c1, folder, f"one{r}")[0])
+            t, res = swept(small, c2, folder, f"two{r}")
+            times["two"].append(t)
+            stats.append(res)
         head, res = swept(big, c2, folder, "big")
-        c2.close()
-        lc2.close()
+        stats.append(res)
+        for c, lc in ((c1, lc1), (c2, lc2)):
+            c.close()
+            lc.close()
     load1 = os.getloadavg()
     n = args.ratio_runs
+    bare, one, two = (min(times[k]) for k in ("bare", "one", "two"))
     print(
         f"load average at start {load0[0]:.1f}, at end {load1[0]:.1f} "
         "(2 cores: above 2 other processes compete for them)"
@@ -149,19 +159,29 @@ def main() -> None:
         f"{big.batch_size}); cluster start-up {start2:.1f} s apart; target <= 60 s: "
         f"{'met' if head <= 60 else 'NOT met'}"
     )
-    print(f"  {first_batches(res_two, res)}")
-    print(f"{n} runs, three ways:")
-    print(f"  bare loop, this process  {bare:7.1f} s ({1e3 * bare / n:.2f} ms/run)")
-    print(f"  sweep, 1 worker          {one:7.1f} s (cluster start-up {start1:.1f} s apart)")
-    print(f"  sweep, 2 workers         {two:7.1f} s")
+    print(f"  {first_batches(*stats)}")
+    print(f"{n} runs, three ways, {args.rounds} interleaved rounds (best; every round):")
+    for key, label in (
+        ("bare", "bare loop, this process"),
+        ("one", "sweep, 1 worker"),
+        ("two", "sweep, 2 workers"),
+    ):
+        each = ", ".join(f"{t:.1f}" for t in times[key])
+        best = min(times[key])
+        print(f"  {label:<24} {best:7.1f} s ({1e3 * best / n:.2f} ms/run; rounds: {each} s)")
+    print(f"  (cluster start-up apart: 1 worker {start1:.1f} s, 2 workers {start2:.1f} s)")
     speedup, overhead = one / two, one / bare - 1.0
     print(
         f"  2 workers vs 1: {speedup:.2f}x  "
-        f"(target >= 1.7x: {'met' if speedup >= 1.7 else 'NOT met'})"
+        f"(target >= 1.7x: {'met' if speedup >= 1.7 else 'NOT met'}); per round: "
+        + ", ".join(f"{a / b:.2f}x" for a, b in zip(times["one"], times["two"], strict=True))
     )
     print(
         f"  sweep overhead over the bare loop: {100 * overhead:+.1f} %  "
-        f"(target <= 10 %: {'met' if overhead <= 0.10 else 'NOT met'})"
+        f"(target <= 10 %: {'met' if overhead <= 0.10 else 'NOT met'}); per round: "
+        + ", ".join(
+            f"{100 * (a / b - 1):+.0f} %" for a, b in zip(times["one"], times["bare"], strict=True)
+        )
     )
     print(f"scheduler overhead per task (1000 empty tasks, 2 workers): {1e3 * per_task:.2f} ms")
 

@@ -333,7 +333,9 @@ def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):
     """The CLI (on the cluster's scheduler, --scheduler) is SIGKILLed after some batches
     landed; the same command finishes the rest; runs.parquet is byte for byte the one of
     a sweep left alone. A partial folder of another spec is refused."""
-    text = SMALL.format(runs=3, batch=1).replace("worst_cases = 1", "worst_cases = 0")
+    # 20 batches of one plant: on an idle machine they land a few ms apart, so the poll
+    # below (every 10 ms) meets the sweep half-way
+    text = SMALL.format(runs=10, batch=1).replace("worst_cases = 1", "worst_cases = 0")
     spec_path = tmp_path / "spec.toml"
     spec_path.write_text(text)
     address = cluster.scheduler.address
@@ -357,12 +359,12 @@ def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):
     while time.monotonic() < deadline and proc.poll() is None:
         if batches.is_dir() and len(list(batches.glob("batch-*.parquet"))) >= 2:
             break
-        time.sleep(0.05)
+        time.sleep(0.01)
     assert proc.poll() is None, proc.communicate()
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     landed = len(list(batches.glob("batch-*.parquet")))
-    assert 2 <= landed < 6 and not out.exists()
+    assert 2 <= landed < 20 and not out.exists()
     # another spec may not resume into this partial folder
     other = tmp_path / "other.toml"
     other.write_text(text.replace("seed = 7", "seed = 8"))
@@ -375,9 +377,9 @@ def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):
     alone = sweep.run_sweep(
         sweep.load(spec_path), tmp_path / "alone", executor=cluster.get_executor(), publish=False
     )
-    assert alone.batches_run == 6
+    assert alone.batches_run == 20
     # published runs.parquet is parquet_bytes(table): the sweep left alone writes these bytes
     assert (out / "runs.parquet").read_bytes() == parquet_bytes(alone.table)
     assert pq.read_table(out / "runs.parquet").equals(alone.table)
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["runs"] == 12 and set(summary["compensators"]) == {"pid", "kalman"}
+    assert summary["runs"] == 40 and set(summary["compensators"]) == {"pid", "kalman"}
