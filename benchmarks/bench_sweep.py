@@ -9,7 +9,8 @@ observer on plants whose mass is drawn uniformly in [9.5, 10.5] kg.
 - ``--ratio-runs`` runs (2,000) three ways, in ``--rounds`` interleaved rounds (the best
   of each way is used: the load of a shared machine drifts): the bare loop (``simulate``
   and the metrics in a plain ``for`` loop in this process, nothing else), the sweep on 1
-  worker and on 2 workers; targets: 2 workers >= 1.7x 1 worker, sweep on 1 worker <= 10 % over the loop;
+  worker and on 2 workers; targets: 2 workers >= 1.7x 1 worker, sweep on 1 worker
+  <= 10 % over the loop;
 - the scheduler's overhead per task (1000 empty tasks through the same executor), the
   first batch of each worker against the others (loading the compiled loop from numba's
   cache, ``compiled`` = specialisations compiled instead of loaded), and the load average
