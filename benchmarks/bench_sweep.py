@@ -77,7 +77,7 @@ def cluster(n: int):
         n_workers=n,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
+        dashboard_address=":0",
         silence_logs=logging.ERROR,
     )
     client = distributed.Client(lc)

@@ -93,7 +93,7 @@ def cluster():
             n_workers=2,
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
             silence_logs=logging.ERROR,
         ) as lc,
         distributed.Client(lc) as client,
@@ -383,3 +383,21 @@ def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):
     assert pq.read_table(out / "runs.parquet").equals(alone.table)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 40 and set(summary["compensators"]) == {"pid", "kalman"}
+
+
+def test_a_torn_batch_file_is_dropped_and_runs_again(tmp_path):
+    """A batch file cut short (a power loss after the rename; a killed process cannot
+    leave one) is not a Parquet file (no footer, Apache Parquet format spec): reopening
+    the partial folder removes it, so the batch counts as not done."""
+    spec = _spec(tmp_path, SMALL.format(runs=1, batch=1))
+    store = sweep.BatchStore(tmp_path / "out", spec)
+    store.open()
+    store.write(sweep.run_batch(spec, 0))
+    whole = store.root / "batches" / "batch-000000.parquet"
+    data = whole.read_bytes()
+    (store.root / "batches" / "batch-000001.parquet").write_bytes(data[: len(data) // 2])
+    assert store.finished() == {0, 1}
+    store.close()
+    again = sweep.BatchStore(tmp_path / "out", spec)
+    assert again.open() == 1 and again.finished() == {0}
+    again.close()

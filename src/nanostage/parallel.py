@@ -200,7 +200,7 @@ def dask_executor(scheduler: str | None = None, workers: int | None = None) -> I
             n_workers=worker_count(workers),
             threads_per_worker=1,
             processes=True,
-            dashboard_address=None,
+            dashboard_address=":0",
             silence_logs=logging.ERROR,
         )
         client = distributed.Client(cluster)

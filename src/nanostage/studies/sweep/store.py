@@ -25,7 +25,7 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from ...io import atomic_write_bytes, atomic_write_text
+from ...io import atomic_write_text
 from .runner import BatchResult, columns
 from .spec import SweepSpec
 
@@ -162,6 +162,8 @@ class BatchStore:
             atomic_write_text(self.root / SPEC_FILE, text + "\n")
         if fresh:
             self._reuse_published()
+        else:
+            self._drop_torn()
         return len(self.finished())
 
     def _read_digest(self, path: Path) -> str | None:
@@ -234,13 +236,44 @@ class BatchStore:
     def write(self, result: BatchResult) -> None:
         """Write a batch's rows (atomically: a killed sweep leaves whole files only).
 
+        Temporary file, then rename, without ``fsync``: a killed process leaves the file
+        whole or absent (the rename is atomic and the page cache outlives the process);
+        after a power loss a file may be torn, which :meth:`open` finds (an unreadable
+        Parquet footer) and removes, so that batch runs again. Skipping the ``fsync``
+        keeps the client's cost per batch at a write, not a disk flush (a flush took
+        10-160 ms on this shared machine).
+
         Parameters
         ----------
         result : BatchResult
             The batch.
         """
         data = parquet_bytes(self.table_of(result))
-        atomic_write_bytes(self.root / BATCHES / batch_name(result.batch), data)
+        final = self.root / BATCHES / batch_name(result.batch)
+        tmp = final.with_name(f".{final.name}.{os.getpid()}.tmp")
+        try:
+            tmp.write_bytes(data)
+            os.replace(tmp, final)
+        except BaseException:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            raise
+
+    def _drop_torn(self) -> None:
+        """Remove batch files that are not whole Parquet files (torn by a power loss) and
+        temporary files of killed writers."""
+        import pyarrow.parquet as pq
+
+        for path in (self.root / BATCHES).iterdir():
+            if path.name.endswith(".tmp"):
+                path.unlink(missing_ok=True)
+                continue
+            try:
+                rows = pq.read_metadata(path).num_rows
+            except (OSError, ValueError):
+                rows = -1
+            if rows <= 0:
+                path.unlink(missing_ok=True)
 
     def assemble(self):
         """Every run, in run order, from the batch files.
