@@ -11,6 +11,9 @@ observer on plants whose mass is drawn uniformly in [9.5, 10.5] kg.
   and the metrics in a plain ``for`` loop in this process, nothing else), the sweep on 1
   worker and on 2 workers; targets: 2 workers >= 1.7x 1 worker, sweep on 1 worker
   <= 10 % over the loop;
+- the sweep's own overhead, read inside it: wall time x workers over the time the runs
+  took inside the workers (contention hits both alike; the bare loop in this process
+  shares it with the cluster's scheduler and was measured 2x slower than a worker here);
 - the scheduler's overhead per task (1000 empty tasks through the same executor), the
   first batch of each worker against the others (loading the compiled loop from numba's
   cache, ``compiled`` = specialisations compiled instead of loaded), and the load average
@@ -128,6 +131,7 @@ def main() -> None:
     big, small = make_spec(args.runs), make_spec(args.ratio_runs)
     run_batch(small, 0)  # compile or load the loop here once (and fill numba's cache)
     times: dict[str, list[float]] = {"bare": [], "one": [], "two": []}
+    inside: dict[str, list[float]] = {"one": [], "two": []}
     stats = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
@@ -138,9 +142,12 @@ def main() -> None:
         # over minutes, so each ratio is read from the best round of each way
         for r in range(args.rounds):
             times["bare"].append(bare_loop(small))
-            times["one"].append(swept(small, c1, folder, f"one{r}")[0])
+            t, res = swept(small, c1, folder, f"one{r}")
+            times["one"].append(t)
+            inside["one"].append(t / sum(sum(b.timings) for b in res.batch_stats) - 1.0)
             t, res = swept(small, c2, folder, f"two{r}")
             times["two"].append(t)
+            inside["two"].append(2 * t / sum(sum(b.timings) for b in res.batch_stats) - 1.0)
             stats.append(res)
         head, res = swept(big, c2, folder, "big")
         stats.append(res)
@@ -183,6 +190,13 @@ def main() -> None:
         + ", ".join(
             f"{100 * (a / b - 1):+.0f} %" for a, b in zip(times["one"], times["bare"], strict=True)
         )
+    )
+    print(
+        "  the sweep's own overhead (wall x workers / the runs' time inside the workers - 1; "
+        "same processes, same moment): 1 worker "
+        + ", ".join(f"{100 * x:+.1f} %" for x in inside["one"])
+        + "; 2 workers "
+        + ", ".join(f"{100 * x:+.1f} %" for x in inside["two"])
     )
     print(f"scheduler overhead per task (1000 empty tasks, 2 workers): {1e3 * per_task:.2f} ms")
 
