@@ -1,10 +1,11 @@
 """Example 9: a robustness sweep of examples/09_sweep.toml, on a local Dask cluster.
 
 Loads the spec, keeps its spreads, compensators and trajectory but only the first
-``RUNS`` plants (the spec asks for 200: ``nanostage sweep examples/09_sweep.toml`` runs
-them all), runs the sweep on a LocalCluster of 2 worker processes into a temporary
-folder, and prints the NRMSE percentiles and unstable fraction per compensator with the
-parameter the NRMSE is most sensitive to (Spearman's rank correlation).
+``RUNS`` plants and one worst case per compensator (the spec asks for 200 plants and 3:
+``nanostage sweep examples/09_sweep.toml`` runs them all), runs the sweep on a
+LocalCluster of 2 worker processes into a temporary folder, and prints the NRMSE
+percentiles and unstable fraction per compensator with the parameter the NRMSE is most
+sensitive to (Spearman's rank correlation).
 
 Run: ``python examples/09_sweep.py``
 """
@@ -17,12 +18,12 @@ from pathlib import Path
 
 from nanostage.studies.sweep import load, run_sweep
 
-RUNS = 16
+RUNS = 8
 
 
 def main() -> None:
     spec = load(Path(__file__).with_name("09_sweep.toml"))
-    spec = dataclasses.replace(spec, runs=RUNS, batch_size=4)
+    spec = dataclasses.replace(spec, runs=RUNS, batch_size=2, worst_cases=1)
     with tempfile.TemporaryDirectory() as tmp:
         result = run_sweep(spec, Path(tmp) / "sweep", workers=2)
         files = sorted(p.name for p in (Path(tmp) / "sweep").iterdir())
