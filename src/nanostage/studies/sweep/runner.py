@@ -100,6 +100,34 @@ def _compiled_count() -> int:
     return int(sum(getattr(_loop.closed_loop.stats, "cache_misses", {}).values()))
 
 
+#: per worker process: the controllers and references of the last sweeps seen, by hash
+_PREPARED: dict[str, tuple[list, list]] = {}
+
+
+def _prepared(spec: SweepSpec) -> tuple[list, list]:
+    """The controller side of every compensator, designed on the NOMINAL stage (never on
+    a plant), and every reference: made once per worker process and sweep, not per batch
+    (the observer's design solves a Riccati equation)."""
+    key = spec.digest()
+    if key not in _PREPARED:
+        nominal = spec.stage
+        controllers = [
+            build_controller(
+                spec.controller(name),
+                nominal,
+                spec.bandwidth_hz,
+                config=spec.observer,
+                adaptive=spec.adaptive,
+            )
+            for name in spec.compensators
+        ]
+        references = [t.build(nominal.control_rate) for t in spec.trajectories]
+        if len(_PREPARED) >= 4:
+            _PREPARED.clear()
+        _PREPARED[key] = (controllers, references)
+    return _PREPARED[key]
+
+
 def batch_plants(spec: SweepSpec, batch: int) -> range:
     """The plant indices of batch ``batch``.
 
@@ -139,18 +167,7 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
     _RAN_BEFORE = True
     t0 = time.perf_counter()
     nominal = spec.stage
-    # the controller side: designed on the nominal stage, never on a plant
-    controllers = [
-        build_controller(
-            spec.controller(name),
-            nominal,
-            spec.bandwidth_hz,
-            config=spec.observer,
-            adaptive=spec.adaptive,
-        )
-        for name in spec.compensators
-    ]
-    references = [t.build(nominal.control_rate) for t in spec.trajectories]
+    controllers, references = _prepared(spec)
     rows: dict[str, list[Any]] = {c: [] for c in columns(spec)}
     timings: list[float] = []
     n_traj, n_comp = len(spec.trajectories), len(spec.compensators)
