@@ -167,6 +167,8 @@ def main() -> None:
         f"{big.batch_size}); cluster start-up {start2:.1f} s apart; target <= 60 s: "
         f"{'met' if head <= 60 else 'NOT met'}"
     )
+    own = 2 * head / sum(sum(b.timings) for b in res.batch_stats) - 1.0
+    print(f"  the sweep's own overhead in it (see below): {100 * own:+.1f} %")
     print(f"  {first_batches(*stats)}")
     print(f"{n} runs, three ways, {args.rounds} interleaved rounds (best; every round):")
     for key, label in (
