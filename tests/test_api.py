@@ -34,6 +34,7 @@ PUBLIC_MODULES = [
     "nanostage.studies.tune",
     "nanostage.analysis",
     "nanostage.studies.loop_analysis",
+    "nanostage.studies.sweep",
 ]
 
 

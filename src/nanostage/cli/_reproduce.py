@@ -20,6 +20,7 @@ from ._common import (
     pid_design,
     stage_label,
 )
+from ._sweep import add_scheduler_option, scheduler_executor
 
 
 def load_configs(path: Path | None):
@@ -57,20 +58,22 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     beside = [] if args.beside == "none" or args.beside == label else [args.beside]
     others = tuple(side_from_preset(name) for name in beside)
     bar = Progress(progress_steps(others=len(others)), "reproduce")
-    done = reproduce(
-        stage,
-        plant=plant,
-        config=constant,
-        adaptive=adaptive,
-        bandwidth_hz=bandwidth_hz,
-        seed=args.seed,
-        workers=args.workers,
-        progress=bar.step,
-        out=args.out,
-        label=label,
-        pid_options=pid_options,
-        others=others,
-    )
+    with scheduler_executor(args.scheduler) as executor:
+        done = reproduce(
+            stage,
+            plant=plant,
+            config=constant,
+            adaptive=adaptive,
+            bandwidth_hz=bandwidth_hz,
+            seed=args.seed,
+            workers=args.workers,
+            executor=executor,
+            progress=bar.step,
+            out=args.out,
+            label=label,
+            pid_options=pid_options,
+            others=others,
+        )
     rep = done["paper"]
     _print_table(rep, done.summary)
     for name, side in done.summary["stages"].items():
@@ -167,7 +170,8 @@ def add_parser(sub) -> None:
         "--workers",
         type=number(1, 64, integer=True),
         default=None,
-        help="worker processes, 1 to 64 (default: the CPU count)",
+        help="worker processes, 1 to 64 (default: the CPU count); ignored with --scheduler",
     )
+    add_scheduler_option(rep)
     add_out(rep, "reproduction", "the tables, figures, summary.json and report.html")
     rep.set_defaults(func=_cmd_reproduce)

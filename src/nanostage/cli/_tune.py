@@ -14,6 +14,7 @@ from ._common import (
     load_stages,
     number,
 )
+from ._sweep import add_scheduler_option, scheduler_executor
 
 
 def _trajectories(text: str) -> tuple[str, ...]:
@@ -35,16 +36,18 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.budget < 2 and "linear" in args.trajectories:
         raise UsageError("--budget must be >= 2")
     bar = Progress(args.budget, "tune")
-    result = tune(
-        stage,
-        plant=plant,
-        trajectories=args.trajectories,
-        budget=args.budget,
-        seed=args.seed,
-        bandwidth_hz=args.bandwidth_hz,
-        progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
-        out=args.out,
-    )
+    with scheduler_executor(args.scheduler) as executor:
+        result = tune(
+            stage,
+            plant=plant,
+            trajectories=args.trajectories,
+            budget=args.budget,
+            seed=args.seed,
+            bandwidth_hz=args.bandwidth_hz,
+            executor=executor,
+            progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
+            out=args.out,
+        )
     print(f"{'parameter':<22} {'unit':<8} {'paper (start)':>14} {'tuned':>14}")
     for row in result.comparison():
         start = "-" if row["start"] is None else f"{row['start']:.4g}"
@@ -112,5 +115,6 @@ def add_parser(sub) -> None:
         default=DEFAULT_BANDWIDTH_HZ,
         help="PID crossover (Hz), within the stage's reachable range",
     )
+    add_scheduler_option(tune)
     add_out(tune, "tuning", "observer.toml, tune.json and convergence.png")
     tune.set_defaults(func=_cmd_tune)
