@@ -1,0 +1,114 @@
+"""``nanostage export-c``: the controller side of the loop as C99 for a real-time target."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ._common import UsageError, existing_file, number, out_dir
+
+#: the names --compensator takes beside the registered kinds: the observer with the
+#: velocity-scaled R law of --observer-config (the paper's law if the file has none)
+ADAPTIVE = "kalman-adaptive"
+
+
+def _choices() -> list[str]:
+    from ..export import supported_compensators
+
+    names = list(supported_compensators())
+    return names + ([ADAPTIVE] if "kalman" in names else [])
+
+
+def _compensator(args: argparse.Namespace, stage):
+    """The compensator --compensator names, built on the nominal stage."""
+    from ..compensators import registered
+
+    name = args.compensator
+    supported = _choices()
+    kinds = registered()
+    if name not in supported:
+        known = name in kinds or name == "none"
+        what = "has no C export" if known else "is not a compensator kind"
+        raise UsageError(f"--compensator {name!r} {what}; supported: {', '.join(supported)}")
+    if name == "none":
+        return None
+    if name in ("kalman", ADAPTIVE):
+        from ._reproduce import load_configs
+
+        constant, adaptive = load_configs(args.observer_config)
+        cfg = adaptive if name == ADAPTIVE else constant
+        return cfg.build(stage.mass, stage.force_constant, stage.control_period)
+    return kinds[name].for_stage(stage)
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from ..control import PID
+    from ..export import generate_c
+    from ..io import atomic_write_text, staged_directory
+    from ._common import load_stages
+
+    stage, _ = load_stages(args)
+    pid = PID.for_stage(stage, args.bandwidth_hz)
+    compensator = _compensator(args, stage)
+    files = generate_c(stage, pid, compensator, precision=args.precision)
+    with staged_directory(args.out) as out:
+        for name, text in files.items():
+            atomic_write_text(out / name, text)
+    print(
+        f"C99 controller (PID + {args.compensator}, {args.precision}, "
+        f"{stage.control_rate:g} Hz): wrote {args.out}/" + ", ".join(files)
+    )
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Register ``nanostage export-c`` on the subparsers ``sub``.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subcommand registry of the main parser.
+    """
+    from ..studies import DEFAULT_BANDWIDTH_HZ
+
+    exp = sub.add_parser(
+        "export-c",
+        help="write the controller (PID, observer, DAC) as C99: nanostage_controller.h/.c",
+    )
+    exp.add_argument(
+        "--stage",
+        type=existing_file,
+        help="nominal stage TOML the controller is designed on (default: Stage.default())",
+    )
+    exp.add_argument(
+        "--observer-config",
+        type=existing_file,
+        default=None,
+        help="observer.toml (from `nanostage tune`); default: the paper's Q and R",
+    )
+    exp.add_argument(
+        "--bandwidth-hz",
+        type=number(0, 1e9, low_open=True),
+        default=DEFAULT_BANDWIDTH_HZ,
+        help=f"PID crossover for PID.for_stage (Hz, default {DEFAULT_BANDWIDTH_HZ:g}), within "
+        "the stage's reachable range (up to 535.8 Hz on the default stage)",
+    )
+    exp.add_argument(
+        "--compensator",
+        default="kalman",
+        metavar="KIND",
+        help="friction compensator: " + ", ".join(_choices()) + " (default: kalman, constant R)",
+    )
+    exp.add_argument(
+        "--precision",
+        choices=["float64", "float32"],
+        default="float64",
+        help="C arithmetic type (default: float64, the loop's numbers to the bit)",
+    )
+    exp.add_argument(
+        "--out",
+        type=out_dir,
+        default=Path("nanostage-controller"),
+        help="output folder (default: nanostage-controller)",
+    )
+    exp.set_defaults(func=_cmd_export)
