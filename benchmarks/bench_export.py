@@ -1,0 +1,242 @@
+"""The exported C controller and the C twin of the loop, measured in one run.
+
+1. Cycle time of ``ns_controller_step`` (exported PID + paper's observer, float64 and
+   float32, ``cc -O2``, a separate translation unit as a user links it) over 100,000
+   periods of a closed-loop trace of the headline run, best of 20; beside it the same
+   controller half of the compiled loop in numba (the loop's own kernels,
+   ``compensators._kernels.step`` + ``control._kernels.pid_step`` + DAC, in one njit loop
+   over the same samples).
+2. ``simulate`` against its C twin (``benchmarks/c_twin``: the exported controller and the
+   plant kernels in C, one translation unit, ``cc -O2``), wall s per simulated s, best of
+   5, on the default stage (GMS with 16 elements, noise, one sample of delay), on the
+   same stage without noise, and on a LuGre stage without noise or delay, all with the
+   paper's observer. ``simulate`` is timed whole (validation, reference, loop, verdicts,
+   result) and as its compiled loop alone (``Run.step``). Noise-free cases: the twin's
+   trajectory is compared with ``simulate``'s. The twin's noise is xoshiro256+ with
+   Marsaglia's polar method, not numpy's generator: noisy runs compare in cost only.
+
+Targets (issue 13): ``simulate`` <= 1.15x its twin on the default stage and on the LuGre
+stage; one controller step in ns reported.
+
+Run: ``.venv/bin/python benchmarks/bench_export.py``
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+
+from nanostage import PID, KalmanFrictionObserver, Stage, simulate, sine
+from nanostage.compensators import _kernels as ck
+from nanostage.control import _kernels as pk
+from nanostage.export import generate_c
+from nanostage.friction import LuGre
+from nanostage.sim import _loop
+from nanostage.sim._runner import prepare
+
+HERE = Path(__file__).resolve().parent / "c_twin"
+CFLAGS = ["-std=c99", "-O2"]
+SIM_S = 20.0
+
+
+def best_of(func, repeat: int = 5) -> float:
+    """Smallest wall time of ``repeat`` calls (s)."""
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        func()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+@njit(cache=True)
+def controller_loop(code, cp, cs, pp, ps, u_max, lsb, i_max, ref, y, out):
+    """The controller half of ``_loop.closed_loop`` over logged samples."""
+    cout = np.zeros(ck.N_OUT)
+    u = 0.0
+    for k in range(ref.size):
+        u_ff = ck.step(code, cp, cs, u, y[k], cout)
+        u_cmd = pk.pid_step(pp, ps, ref[k] - y[k], u_ff, u_max)
+        u = min(max(_loop.quantize(u_cmd, lsb), -i_max), i_max)
+        out[k] = u
+
+
+def export_to(folder: Path, stage: Stage, pid: PID, obs, precision: str) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, text in generate_c(stage, pid, obs, precision=precision).items():
+        (folder / name).write_text(text)
+    return folder
+
+
+def cc(*args: str) -> None:
+    subprocess.run(["cc", *CFLAGS, *args, "-lm"], check=True)
+
+
+def controller_step(tmp: Path) -> None:
+    stage = Stage.default()
+    pid = PID.for_stage(stage)
+    obs = KalmanFrictionObserver.paper(stage)
+    run = simulate(stage, sine(2e-6, 0.5, 16.0, stage.control_rate), pid, obs, seed=0)
+    r, y = run.reference, run.measured_position
+    data = tmp / "samples.bin"
+    np.concatenate(([r[0]], np.column_stack((r, y)).ravel())).tofile(data)
+    print(f"controller step (PID + observer, constant R), {r.size} periods, best of 20")
+    for prec in ("float64", "float32"):
+        gen = export_to(tmp / f"step_{prec}", stage, pid, obs, prec)
+        exe = tmp / f"bench_step_{prec}"
+        cc(
+            f"-I{gen}",
+            str(HERE / "bench_step.c"),
+            str(gen / "nanostage_controller.c"),
+            "-o",
+            str(exe),
+        )
+        ns = float(
+            subprocess.run(
+                [str(exe), str(data), "20"], capture_output=True, text=True, check=True
+            ).stdout.split()[0]
+        )
+        print(f"  C -O2, {prec}: ns_controller_step {ns:7.1f} ns")
+    code, cp, cs0 = obs.pack(r[0])
+    pp = pid.pack(stage.control_period)
+    out = np.empty(r.size)
+    args = (stage.current_lsb, stage.current_limit, r, y, out)
+
+    def numba_run() -> None:
+        controller_loop(code, cp, cs0.copy(), pp, np.zeros(pk.N_STATES), pid.output_limit, *args)
+
+    numba_run()
+    ns = best_of(numba_run, 20) / r.size * 1e9
+    np.testing.assert_array_equal(out, run.current)
+    print(f"  numba, the loop's kernels:        {ns:7.1f} ns per period (same commands)")
+
+
+def lugre_stage() -> Stage:
+    """The default stage on LuGre friction (its Coulomb, static, Stribeck and viscous
+    values; 2 µm of bristle travel to Coulomb), without noise or delay."""
+    d = Stage.default()
+    g = d.friction
+    friction = LuGre(
+        bristle_stiffness=g.coulomb_force / 2e-6,
+        bristle_damping=float(np.sqrt(g.coulomb_force / 2e-6)),
+        viscous_coefficient=g.viscous_coefficient,
+        coulomb_force=g.coulomb_force,
+        static_force=g.static_force,
+        stribeck_velocity=g.stribeck_velocity,
+    )
+    return d.replace(friction=friction, sensor_noise=0.0, force_noise=0.0, measurement_delay=0)
+
+
+def twin_input(path: Path, stage: Stage, run, ref: np.ndarray, repeats: int) -> None:
+    fr = stage.friction
+    fp, fs = fr.pack(), fr.initial_state()
+    head = [
+        stage.mass,
+        stage.force_constant,
+        stage.current_limit,
+        stage.current_lsb,
+        stage.sensor_resolution,
+        stage.sensor_noise,
+        stage.force_noise,
+        stage.offset_current,
+        stage.ripple_amplitude,
+        stage.ripple_period,
+        stage.samples_per_control,
+        stage.substeps,
+        stage.measurement_delay,
+        1.0 / stage.sensor_rate,
+        run.limits[0],
+        run.limits[1],
+        0,
+        repeats,
+        fr.code,
+        fp.size,
+        fs.size,
+        ref.size,
+    ]
+    np.concatenate((np.array(head, dtype=float), fp, fs, ref)).tofile(path)
+
+
+def twin_case(tmp: Path, label: str, stage: Stage) -> tuple[float, float, float]:
+    pid = PID.for_stage(stage)
+    obs = KalmanFrictionObserver.paper(stage)
+    reference = sine(2e-6, 0.5, SIM_S, stage.control_rate)
+    result = simulate(stage, reference, pid, obs)
+    t_sim = best_of(lambda: simulate(stage, reference, pid, obs))
+    ref = result.reference
+
+    def kernel() -> None:
+        run = prepare(stage, reference, pid, obs, 0, ref.size, float(ref[0]), float(np.ptp(ref)))
+        run.step(ref)
+
+    t_kernel = best_of(kernel)
+    run = prepare(stage, reference, pid, obs, 0, ref.size, float(ref[0]), float(np.ptp(ref)))
+    gen = export_to(tmp / "twin_ctl", stage, pid, obs, "float64")
+    exe = tmp / "twin"
+    cc(f"-I{gen}", f"-I{HERE}", str(HERE / "twin.c"), str(HERE / "plant.c"), "-o", str(exe))
+    inp, trace = tmp / "twin_in.bin", tmp / "twin_trace.bin"
+    twin_input(inp, stage, run, ref, 5)
+    out = subprocess.run(
+        [str(exe), str(inp), str(trace)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    t_twin, status, done = float(out[0]), int(out[1]), int(out[2])
+    tr = np.fromfile(trace).reshape(-1, _loop.N_TRACE)
+    sim_s = (ref.size - 1) / stage.control_rate
+    per = lambda t: t / sim_s  # noqa: E731
+    print(f"{label} ({ref.size} periods, {sim_s:g} s simulated), wall s per simulated s:")
+    print(f"  simulate          {per(t_sim):.3g}   (real-time factor {sim_s / t_sim:.0f})")
+    print(f"  compiled loop     {per(t_kernel):.3g}   (Run.step alone)")
+    print(f"  C twin -O2        {per(t_twin):.3g}   (status {status}, {done} periods)")
+    print(
+        f"  simulate / twin   {t_sim / t_twin:.2f}x   loop / twin {t_kernel / t_twin:.2f}x"
+        "   (target simulate <= 1.15x)"
+    )
+    if stage.sensor_noise == 0.0 and stage.force_noise == 0.0:
+        dx = np.max(np.abs(tr[:, _loop.T_X] - result.position))
+        du = np.max(np.abs(tr[:, _loop.T_U] - result.current))
+        same = np.array_equal(
+            tr,
+            np.column_stack(
+                [
+                    result.reference,
+                    result.position,
+                    result.measured_position,
+                    result.velocity,
+                    result.current,
+                    result.friction,
+                    result.friction_estimate,
+                    result.innovation,
+                ]
+            ),
+        )
+        print(
+            f"  trajectories: max |x_twin - x| {dx:.3g} m, max |u_twin - u| {du:.3g} A, "
+            f"all 8 signals bit-identical: {same}"
+        )
+    return t_sim, t_kernel, t_twin
+
+
+def main() -> int:
+    if shutil.which("cc") is None:
+        print("no C compiler `cc`: nothing to measure")
+        return 1
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        controller_step(tmp)
+        d = Stage.default()
+        twin_case(tmp / "a", "default stage (GMS 16 elements, noise, delay 1)", d)
+        quiet = d.replace(sensor_noise=0.0, force_noise=0.0)
+        twin_case(tmp / "b", "default stage without noise", quiet)
+        twin_case(tmp / "c", "LuGre stage without noise or delay", lugre_stage())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
