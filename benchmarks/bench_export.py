@@ -38,6 +38,7 @@ from nanostage.compensators import _kernels as ck
 from nanostage.control import _kernels as pk
 from nanostage.export import generate_c
 from nanostage.friction import LuGre
+from nanostage.metrics import nrmse
 from nanostage.sim import _loop
 from nanostage.sim._runner import prepare
 
@@ -75,8 +76,8 @@ def export_to(folder: Path, stage: Stage, pid: PID, obs, precision: str) -> Path
     return folder
 
 
-def cc(*args: str) -> None:
-    subprocess.run(["cc", *CFLAGS, *args, "-lm"], check=True)
+def cc(*args: str, flags: tuple[str, ...] = ()) -> None:
+    subprocess.run(["cc", *CFLAGS, *flags, *args, "-lm"], check=True)
 
 
 def controller_step(tmp: Path) -> None:
@@ -88,22 +89,14 @@ def controller_step(tmp: Path) -> None:
     data = tmp / "samples.bin"
     np.concatenate(([r[0]], np.column_stack((r, y)).ravel())).tofile(data)
     print(f"controller step (PID + observer, constant R), {r.size} periods, best of 20")
-    for prec in ("float64", "float32"):
+    for prec, flags in (("float64", ()), ("float32", ()), ("float64", ("-march=native",))):
         gen = export_to(tmp / f"step_{prec}", stage, pid, obs, prec)
-        exe = tmp / f"bench_step_{prec}"
-        cc(
-            f"-I{gen}",
-            str(HERE / "bench_step.c"),
-            str(gen / "nanostage_controller.c"),
-            "-o",
-            str(exe),
-        )
-        ns = float(
-            subprocess.run(
-                [str(exe), str(data), "20"], capture_output=True, text=True, check=True
-            ).stdout.split()[0]
-        )
-        print(f"  C -O2, {prec}: ns_controller_step {ns:7.1f} ns")
+        exe = tmp / f"bench_step_{prec}{len(flags)}"
+        source = (str(HERE / "bench_step.c"), str(gen / "nanostage_controller.c"))
+        cc(f"-I{gen}", *source, "-o", str(exe), flags=flags)
+        done = subprocess.run([str(exe), str(data), "20"], capture_output=True, text=True)
+        ns = float(done.stdout.split()[0])
+        print(f"  C -O2 {' '.join(flags):14s} {prec}: ns_controller_step {ns:7.1f} ns")
     code, cp, cs0 = obs.pack(r[0])
     pp = pid.pack(stage.control_period)
     out = np.empty(r.size)
@@ -164,7 +157,23 @@ def twin_input(path: Path, stage: Stage, run, ref: np.ndarray, repeats: int) -> 
     np.concatenate((np.array(head, dtype=float), fp, fs, ref)).tofile(path)
 
 
-def twin_case(tmp: Path, label: str, stage: Stage) -> tuple[float, float, float]:
+def run_twin(tmp: Path, stage: Stage, pid: PID, obs, ref: np.ndarray, precision: str, repeats: int):
+    """Build and run the twin; ``(best wall s, status, periods, trace)``."""
+    run = prepare(stage, None, pid, obs, 0, ref.size, float(ref[0]), float(np.ptp(ref)))
+    gen = export_to(tmp / f"twin_{precision}", stage, pid, obs, precision)
+    exe = tmp / f"twin_{precision}.exe"
+    cc(f"-I{gen}", f"-I{HERE}", str(HERE / "twin.c"), str(HERE / "plant.c"), "-o", str(exe))
+    inp, trace = tmp / "twin_in.bin", tmp / "twin_trace.bin"
+    twin_input(inp, stage, run, ref, repeats)
+    done = subprocess.run(
+        [str(exe), str(inp), str(trace)], capture_output=True, text=True, check=True
+    )
+    best, status, n = done.stdout.split()
+    return float(best), int(status), int(n), np.fromfile(trace).reshape(-1, _loop.N_TRACE)
+
+
+def twin_case(tmp: Path, label: str, stage: Stage) -> None:
+    tmp.mkdir(parents=True, exist_ok=True)
     pid = PID.for_stage(stage)
     obs = KalmanFrictionObserver.paper(stage)
     reference = sine(2e-6, 0.5, SIM_S, stage.control_rate)
@@ -177,17 +186,7 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> tuple[float, float, float]
         run.step(ref)
 
     t_kernel = best_of(kernel)
-    run = prepare(stage, reference, pid, obs, 0, ref.size, float(ref[0]), float(np.ptp(ref)))
-    gen = export_to(tmp / "twin_ctl", stage, pid, obs, "float64")
-    exe = tmp / "twin"
-    cc(f"-I{gen}", f"-I{HERE}", str(HERE / "twin.c"), str(HERE / "plant.c"), "-o", str(exe))
-    inp, trace = tmp / "twin_in.bin", tmp / "twin_trace.bin"
-    twin_input(inp, stage, run, ref, 5)
-    out = subprocess.run(
-        [str(exe), str(inp), str(trace)], capture_output=True, text=True, check=True
-    ).stdout.split()
-    t_twin, status, done = float(out[0]), int(out[1]), int(out[2])
-    tr = np.fromfile(trace).reshape(-1, _loop.N_TRACE)
+    t_twin, status, done, tr = run_twin(tmp, stage, pid, obs, ref, "float64", 5)
     sim_s = (ref.size - 1) / stage.control_rate
     per = lambda t: t / sim_s  # noqa: E731
     print(f"{label} ({ref.size} periods, {sim_s:g} s simulated), wall s per simulated s:")
@@ -199,28 +198,30 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> tuple[float, float, float]
         "   (target simulate <= 1.15x)"
     )
     if stage.sensor_noise == 0.0 and stage.force_noise == 0.0:
+        signals = (
+            result.reference,
+            result.position,
+            result.measured_position,
+            result.velocity,
+            result.current,
+            result.friction,
+            result.friction_estimate,
+            result.innovation,
+        )
         dx = np.max(np.abs(tr[:, _loop.T_X] - result.position))
-        du = np.max(np.abs(tr[:, _loop.T_U] - result.current))
-        same = np.array_equal(
-            tr,
-            np.column_stack(
-                [
-                    result.reference,
-                    result.position,
-                    result.measured_position,
-                    result.velocity,
-                    result.current,
-                    result.friction,
-                    result.friction_estimate,
-                    result.innovation,
-                ]
-            ),
-        )
+        same = np.array_equal(tr, np.column_stack(signals))
+        print(f"  trajectories: max |x_twin - x| {dx:.3g} m, all 8 signals bit-identical: {same}")
+    else:
+        # the float32 controller in the same closed loop (same twin noise)
+        _, _, _, tr32 = run_twin(tmp, stage, pid, obs, ref, "float32", 1)
+        start = round(2.0 * stage.control_rate)  # from t = 2 s, the second period on
+        e64 = nrmse(tr[start:, _loop.T_REF], tr[start:, _loop.T_Y])
+        e32 = nrmse(tr32[start:, _loop.T_REF], tr32[start:, _loop.T_Y])
+        dx = np.max(np.abs(tr32[:, _loop.T_X] - tr[:, _loop.T_X]))
         print(
-            f"  trajectories: max |x_twin - x| {dx:.3g} m, max |u_twin - u| {du:.3g} A, "
-            f"all 8 signals bit-identical: {same}"
+            f"  float32 controller in the twin: NRMSE {e32:.4g} % vs {e64:.4g} % (float64), "
+            f"max |x32 - x64| {dx * 1e9:.3g} nm"
         )
-    return t_sim, t_kernel, t_twin
 
 
 def main() -> int:

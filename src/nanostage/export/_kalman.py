@@ -58,79 +58,73 @@ typedef struct ns_kalman_state {{
 """
 
 _FUNCTIONS = """\
-/* One predict(u) + update(y) of the scaled filter (the compiled loop's kalman_step);
-   writes F_hat (N) and the innovation (m), returns the feedforward F_hat / k_A (A). */
-static ns_real ns_kalman_step(const ns_kalman_params *p, ns_kalman_state *s, ns_real u,
-                              ns_real y, ns_real *f_hat, ns_real *innovation)
+/* One predict(u) + update(y) of the scaled filter (the compiled loop's kalman_step),
+   unrolled: each sum is the kernel's loop written out, term by term in its order (C
+   adds left to right), so the numbers are the kernel's. Writes F_hat (N) and the
+   innovation (m), returns the feedforward F_hat / k_A (A). */
+static ns_real ns_kalman_step(const ns_kalman_params *restrict p, ns_kalman_state *restrict s,
+                              ns_real u, ns_real y, ns_real *restrict f_hat,
+                              ns_real *restrict innovation)
 {{
     ns_real tmp[16];
     ns_real k[4];
-    ns_real acc, Rk, innov, S, ti0, pij, v_pred;
+    ns_real Rk, innov, S, v_pred;
     const ns_real z = y / p->d[0];
-    int i, j, m;
-    /* predict: x = F x + B u (F upper triangular: row i reads x[j >= i] only) */
-    for (i = 0; i < 4; ++i) {{
-        acc = p->B[i] * u;
-        for (j = i; j < 4; ++j) {{
-            acc += p->F[4 * i + j] * s->x[j];
-        }}
-        s->x[i] = acc;
-    }}
-    /* P = F P F' + Q: tmp = F P, then the upper triangle of tmp F', mirrored */
-    for (i = 0; i < 4; ++i) {{
-        for (j = 0; j < 4; ++j) {{
-            acc = NS_R(0.0);
-            for (m = i; m < 4; ++m) {{
-                acc += p->F[4 * i + m] * s->P[4 * m + j];
-            }}
-            tmp[4 * i + j] = acc;
-        }}
-    }}
-    for (i = 0; i < 4; ++i) {{
-        for (j = i; j < 4; ++j) {{
-            acc = p->Q[4 * i + j];
-            for (m = j; m < 4; ++m) {{
-                acc += tmp[4 * i + m] * p->F[4 * j + m];
-            }}
-            s->P[4 * i + j] = acc;
-            s->P[4 * j + i] = acc;
-        }}
-    }}
-    /* R_k: {law_title} */
-    v_pred = s->x[1] * p->d[1];
-    (void)v_pred;
-    Rk = {law_expr};
-    /* innovation z - H x, S = H P H' + R_k, K = P H' / S (H = e0) */
-    innov = z - s->x[0];
-    S = s->P[0] + Rk;
-    k[0] = s->P[0] / S;
-    k[1] = s->P[4] / S;
-    k[2] = s->P[8] / S;
-    k[3] = s->P[12] / S;
-    s->x[0] += k[0] * innov;
-    s->x[1] += k[1] * innov;
-    s->x[2] += k[2] * innov;
-    s->x[3] += k[3] * innov;
-    /* Joseph form P = (I - K H) P (I - K H)' + K R_k K': A = (I - K H) P has rows
-       P[i, :] - k_i P[0, :], and (A (I - K H)')[i, j] = A[i, j] - A[i, 0] k_j */
-    for (i = 0; i < 4; ++i) {{
-        for (j = 0; j < 4; ++j) {{
-            tmp[4 * i + j] = s->P[4 * i + j] - k[i] * s->P[j];
-        }}
-    }}
-    for (i = 0; i < 4; ++i) {{
-        ti0 = tmp[4 * i];
-        for (j = i; j < 4; ++j) {{
-            pij = tmp[4 * i + j] - ti0 * k[j] + k[i] * Rk * k[j];
-            s->P[4 * i + j] = pij;
-            s->P[4 * j + i] = pij;
-        }}
-    }}
-    *f_hat = s->x[2] * p->d[2];
+{body}    *f_hat = s->x[2] * p->d[2];
     *innovation = innov * p->d[0];
     return *f_hat / p->k_a;
 }}
 """
+
+
+def _sum(first: str, terms: list[str]) -> str:
+    """``first + t0 + t1 + ...``: C adds left to right, as the kernel's ``acc +=``."""
+    return " + ".join([first, *terms])
+
+
+def _step_body(law_title: str, law_expr: str) -> str:
+    """The statements of :func:`kalman_step`, its loops unrolled in their order."""
+    n = kk.NX
+    out = ["    /* predict: x = F x + B u (F upper triangular: row i reads x[j >= i] only) */"]
+    for i in range(n):
+        terms = [f"p->F[{n * i + j}] * s->x[{j}]" for j in range(i, n)]
+        out.append(f"    s->x[{i}] = {_sum(f'p->B[{i}] * u', terms)};")
+    out.append("    /* P = F P F' + Q: tmp = F P, then the upper triangle of tmp F', mirrored */")
+    for i in range(n):
+        for j in range(n):
+            terms = [f"p->F[{n * i + m}] * s->P[{n * m + j}]" for m in range(i, n)]
+            out.append(f"    tmp[{n * i + j}] = {_sum('NS_R(0.0)', terms)};")
+    for i in range(n):
+        for j in range(i, n):
+            terms = [f"tmp[{n * i + m}] * p->F[{n * j + m}]" for m in range(j, n)]
+            out.append(f"    s->P[{n * i + j}] = {_sum(f'p->Q[{n * i + j}]', terms)};")
+            if i != j:
+                out.append(f"    s->P[{n * j + i}] = s->P[{n * i + j}];")
+    out += [
+        f"    /* R_k: {law_title} */",
+        "    v_pred = s->x[1] * p->d[1];",
+        "    (void)v_pred;",
+        f"    Rk = {law_expr};",
+        "    /* innovation z - H x, S = H P H' + R_k, K = P H' / S (H = e0) */",
+        "    innov = z - s->x[0];",
+        "    S = s->P[0] + Rk;",
+    ]
+    out += [f"    k[{i}] = s->P[{n * i}] / S;" for i in range(n)]
+    out += [f"    s->x[{i}] += k[{i}] * innov;" for i in range(n)]
+    out += [
+        "    /* Joseph form P = (I - K H) P (I - K H)' + K R_k K': A = (I - K H) P has rows",
+        "       P[i, :] - k_i P[0, :], and (A (I - K H)')[i, j] = A[i, j] - A[i, 0] k_j */",
+    ]
+    for i in range(n):
+        for j in range(n):
+            out.append(f"    tmp[{n * i + j}] = s->P[{n * i + j}] - k[{i}] * s->P[{j}];")
+    for i in range(n):
+        for j in range(i, n):
+            expr = f"tmp[{n * i + j}] - tmp[{n * i}] * k[{j}] + k[{i}] * Rk * k[{j}]"
+            out.append(f"    s->P[{n * i + j}] = {expr};")
+            if i != j:
+                out.append(f"    s->P[{n * j + i}] = s->P[{n * i + j}];")
+    return "\n".join(out) + "\n"
 
 
 def emit_kalman(compensator, precision: Precision) -> CompensatorC:
@@ -207,7 +201,7 @@ def emit_kalman(compensator, precision: Precision) -> CompensatorC:
         types=_TYPES.format(law=members),
         param_member="ns_kalman_params kalman;",
         state_member="ns_kalman_state kalman;",
-        functions=_FUNCTIONS.format(law_title=title, law_expr=expr),
+        functions=_FUNCTIONS.format(body=_step_body(title, expr)),
         init="\n".join(lines) + "\n",
         step=(
             "    u_ff = ns_kalman_step(&c->p.kalman, &c->kalman, c->u_prev, y, &c->f_hat,\n"
