@@ -7,13 +7,16 @@
    ``compensators._kernels.step`` + ``control._kernels.pid_step`` + DAC, in one njit loop
    over the same samples).
 2. ``simulate`` against its C twin (``benchmarks/c_twin``: the exported controller and the
-   plant kernels in C, one translation unit, ``cc -O2``), wall s per simulated s, best of
-   5, on the default stage (GMS with 16 elements, noise, one sample of delay), on the
-   same stage without noise, and on a LuGre stage without noise or delay, all with the
-   paper's observer. ``simulate`` is timed whole (validation, reference, loop, verdicts,
-   result) and as its compiled loop alone (``Run.step``). Noise-free cases: the twin's
-   trajectory is compared with ``simulate``'s. The twin's noise is xoshiro256+ with
-   Marsaglia's polar method, not numpy's generator: noisy runs compare in cost only.
+   plant kernels in C, one translation unit, ``cc -O2``), per simulated s, best of 7
+   interleaved runs, wall and CPU time (the CPU time of the process is less disturbed by
+   other processes on a shared machine), on the default stage (GMS with 16 elements,
+   noise, one sample of delay), on the same stage without noise, and on a LuGre stage
+   without noise or delay, all with the paper's observer. ``simulate`` is timed whole
+   (validation, reference, loop, verdicts, result) and as its compiled loop alone
+   (``Run.step``). Noise-free cases: the twin's trajectory is compared with
+   ``simulate``'s. The twin's noise is xoshiro256+ with Marsaglia's polar method, not
+   numpy's generator: noisy runs compare in cost only; there the float32 export runs in
+   the same twin beside the float64 one (NRMSE, paper eq. 8, from t = 2 s).
 
 Targets (issue 13): ``simulate`` <= 1.15x its twin on the default stage and on the LuGre
 stage; one controller step in ns reported.
@@ -45,16 +48,23 @@ from nanostage.sim._runner import prepare
 HERE = Path(__file__).resolve().parent / "c_twin"
 CFLAGS = ["-std=c99", "-O2"]
 SIM_S = 20.0
+REPEATS = 7
 
 
 def best_of(func, repeat: int = 5) -> float:
     """Smallest wall time of ``repeat`` calls (s)."""
-    best = np.inf
+    return timed(func, repeat)[0]
+
+
+def timed(func, repeat: int = 1) -> tuple[float, float]:
+    """Smallest wall and CPU time (``time.process_time``) of ``repeat`` calls (s)."""
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         func()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        cpu = min(cpu, time.process_time() - c0)
+        wall = min(wall, time.perf_counter() - t0)
+    return wall, cpu
 
 
 @njit(cache=True)
@@ -95,8 +105,11 @@ def controller_step(tmp: Path) -> None:
         source = (str(HERE / "bench_step.c"), str(gen / "nanostage_controller.c"))
         cc(f"-I{gen}", *source, "-o", str(exe), flags=flags)
         done = subprocess.run([str(exe), str(data), "20"], capture_output=True, text=True)
-        ns = float(done.stdout.split()[0])
-        print(f"  C -O2 {' '.join(flags):14s} {prec}: ns_controller_step {ns:7.1f} ns")
+        ns, checksum, ns_cpu = done.stdout.split()
+        print(
+            f"  C -O2 {' '.join(flags):14s} {prec}: ns_controller_step {float(ns):6.1f} ns wall "
+            f"| {float(ns_cpu):6.1f} ns CPU   (checksum {checksum})"
+        )
     code, cp, cs0 = obs.pack(r[0])
     pp = pid.pack(stage.control_period)
     out = np.empty(r.size)
@@ -106,9 +119,13 @@ def controller_step(tmp: Path) -> None:
         controller_loop(code, cp, cs0.copy(), pp, np.zeros(pk.N_STATES), pid.output_limit, *args)
 
     numba_run()
-    ns = best_of(numba_run, 20) / r.size * 1e9
+    wall, cpu = timed(numba_run, 20)
     np.testing.assert_array_equal(out, run.current)
-    print(f"  numba, the loop's kernels:        {ns:7.1f} ns per period (same commands)")
+    print(
+        f"  numba, the loop's kernels:                {wall / r.size * 1e9:6.1f} ns wall "
+        f"| {cpu / r.size * 1e9:6.1f} ns CPU   (the trace's commands, checksum "
+        f"{float(np.sum(out))!r})"
+    )
 
 
 def lugre_stage() -> Stage:
@@ -168,8 +185,9 @@ def run_twin(tmp: Path, stage: Stage, pid: PID, obs, ref: np.ndarray, precision:
     done = subprocess.run(
         [str(exe), str(inp), str(trace)], capture_output=True, text=True, check=True
     )
-    best, status, n = done.stdout.split()
-    return float(best), int(status), int(n), np.fromfile(trace).reshape(-1, _loop.N_TRACE)
+    best, status, n, cpu = done.stdout.split()
+    trace_rows = np.fromfile(trace).reshape(-1, _loop.N_TRACE)
+    return (float(best), float(cpu)), int(status), int(n), trace_rows
 
 
 def twin_case(tmp: Path, label: str, stage: Stage) -> None:
@@ -178,25 +196,37 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> None:
     obs = KalmanFrictionObserver.paper(stage)
     reference = sine(2e-6, 0.5, SIM_S, stage.control_rate)
     result = simulate(stage, reference, pid, obs)
-    t_sim = best_of(lambda: simulate(stage, reference, pid, obs))
     ref = result.reference
 
     def kernel() -> None:
         run = prepare(stage, reference, pid, obs, 0, ref.size, float(ref[0]), float(np.ptp(ref)))
         run.step(ref)
 
-    t_kernel = best_of(kernel)
-    t_twin, status, done, tr = run_twin(tmp, stage, pid, obs, ref, "float64", 5)
+    # interleaved (simulate, its loop, the twin) x REPEATS, best of each: a machine under
+    # load slows all three alike
+    t_sim = t_kernel = t_twin = (np.inf, np.inf)
+    for _ in range(REPEATS):
+        t_sim = np.minimum(t_sim, timed(lambda: simulate(stage, reference, pid, obs)))
+        t_kernel = np.minimum(t_kernel, timed(kernel))
+        t, status, done, tr = run_twin(tmp, stage, pid, obs, ref, "float64", 1)
+        t_twin = np.minimum(t_twin, t)
     sim_s = (ref.size - 1) / stage.control_rate
-    per = lambda t: t / sim_s  # noqa: E731
-    print(f"{label} ({ref.size} periods, {sim_s:g} s simulated), wall s per simulated s:")
-    print(f"  simulate          {per(t_sim):.3g}   (real-time factor {sim_s / t_sim:.0f})")
-    print(f"  compiled loop     {per(t_kernel):.3g}   (Run.step alone)")
-    print(f"  C twin -O2        {per(t_twin):.3g}   (status {status}, {done} periods)")
     print(
-        f"  simulate / twin   {t_sim / t_twin:.2f}x   loop / twin {t_kernel / t_twin:.2f}x"
-        "   (target simulate <= 1.15x)"
+        f"{label} ({ref.size} periods, {sim_s:g} s simulated), per simulated s "
+        "(wall s | CPU s of the process):"
     )
+    rows = (
+        ("simulate", t_sim, f"real-time factor {sim_s / t_sim[0]:.0f} wall"),
+        ("compiled loop", t_kernel, "Run.step alone"),
+        ("C twin -O2", t_twin, f"status {status}, {done} periods"),
+    )
+    for name, (wall, cpu), note in rows:
+        print(f"  {name:15s} {wall / sim_s:9.3g} | {cpu / sim_s:9.3g}   ({note})")
+    for name, t in (("simulate / twin", t_sim), ("loop / twin", t_kernel)):
+        print(
+            f"  {name:15s} {t[0] / t_twin[0]:8.2f}x | {t[1] / t_twin[1]:8.2f}x"
+            + ("   (target <= 1.15x)" if name.startswith("simulate") else "")
+        )
     if stage.sensor_noise == 0.0 and stage.force_noise == 0.0:
         signals = (
             result.reference,

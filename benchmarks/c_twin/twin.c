@@ -9,7 +9,7 @@
    not in samples); the status logic (runaway, saturation, integration flips) is kept.
 
    Usage: twin INPUT.bin [TRACE.bin]; INPUT written by benchmarks/bench_export.py (see
-   read_input). Prints "best_s status done". Build:
+   read_input). Prints "best_wall_s status done best_cpu_s". Build:
        cc -std=c99 -O2 -I<folder of the exported controller> twin.c plant.c -o twin -lm */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -210,7 +210,7 @@ static double *read_doubles(FILE *in, long count)
 int main(int argc, char **argv)
 {
     FILE *in;
-    double h[N_HEADER], *fp, *fs0, *fs, *ref, *trace, best = INFINITY;
+    double h[N_HEADER], *fp, *fs0, *fs, *ref, *trace, best = INFINITY, best_cpu = INFINITY;
     long n, nfs, r, done = 0;
     int status = OK;
     if (argc < 2 || (in = fopen(argv[1], "rb")) == NULL) {
@@ -236,14 +236,18 @@ int main(int argc, char **argv)
         return 1;
     }
     for (r = 0; r < (long)h[H_REPEATS]; ++r) {
-        struct timespec t0, t1;
-        double wall;
+        struct timespec t0, t1, c0, c1;
+        double wall, cpu;
         memcpy(fs, fs0, sizeof(double) * (size_t)nfs);
         clock_gettime(CLOCK_MONOTONIC, &t0);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
         status = closed_loop(h, fp, fs, ref, n, trace, &done);
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
         clock_gettime(CLOCK_MONOTONIC, &t1);
         wall = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+        cpu = (double)(c1.tv_sec - c0.tv_sec) + 1e-9 * (double)(c1.tv_nsec - c0.tv_nsec);
         best = wall < best ? wall : best;
+        best_cpu = cpu < best_cpu ? cpu : best_cpu;
     }
     if (argc > 2) {
         FILE *out = fopen(argv[2], "wb");
@@ -253,6 +257,6 @@ int main(int argc, char **argv)
         fwrite(trace, sizeof(double), N_TRACE * (size_t)done, out);
         fclose(out);
     }
-    printf("%.9g %d %ld\n", best, status, done);
+    printf("%.9g %d %ld %.9g\n", best, status, done, best_cpu);
     return 0;
 }
