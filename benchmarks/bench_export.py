@@ -123,8 +123,7 @@ def controller_step(tmp: Path) -> None:
     np.testing.assert_array_equal(out, run.current)
     print(
         f"  numba, the loop's kernels:                {wall / r.size * 1e9:6.1f} ns wall "
-        f"| {cpu / r.size * 1e9:6.1f} ns CPU   (the trace's commands, checksum "
-        f"{float(np.sum(out))!r})"
+        f"| {cpu / r.size * 1e9:6.1f} ns CPU   (the trace's commands)"
     )
 
 
