@@ -155,18 +155,27 @@ COMPENSATORS = {
 
 
 @needs_cc
-@pytest.mark.parametrize("name", list(COMPENSATORS))
-def test_float64_export_is_the_loop_controller(name, headline, tmp_path):
+@pytest.mark.parametrize(
+    "name, nonlinear", [*((name, False) for name in COMPENSATORS), ("kalman-constant-R", True)]
+)
+def test_float64_export_is_the_loop_controller(name, nonlinear, headline, tmp_path):
     """Every compensator and R law the export supports, >= 100,000 periods of a noisy
     closed-loop trace (sim/_loop.py, the reference): the C command after the DAC within
     1e-12 relative of the trace's (here: equal), the pre-DAC command, F_hat and the
     innovation equal to the loop kernels' replay, the initial observer state equal to
-    ``KalmanFrictionObserver.pack(x0)``."""
+    ``KalmanFrictionObserver.pack(x0)``. ``nonlinear``: the PID's error-dependent gain
+    ``g(e) = 1 + alpha (1 - sech(e / e0))`` (Su, Sun & Duan 2005) with ``e0`` of a few nm,
+    so that g(e) varies over the run."""
     stage, pid, ref = headline
+    if nonlinear:
+        pid = PID.for_stage(stage, nonlinear_gain=1.0, nonlinear_width=2e-9)
     comp = COMPENSATORS[name](stage)
     run = simulate(stage, ref, pid, comp, seed=3)
     assert run.stable and run.t.size >= 100_000
     r, y, u_trace = run.reference, run.measured_position, run.current
+    if nonlinear:  # g(e) left 1: 5 % of the periods above 1.1 (measured: up to 1.99)
+        g = 2.0 - 1.0 / np.cosh((r - y) / pid.nonlinear_width)
+        assert np.mean(g > 1.1) > 0.01
     kalman = comp is not None
     exe = _compile(tmp_path, generate_c(stage, pid, comp), kalman=kalman)
     x0 = float(r[0])
@@ -328,11 +337,10 @@ def test_example_harness(tmp_path):
     comp = KalmanFrictionObserver.paper(stage)
     assert main(["export-c", "--out", str(tmp_path / "gen")]) == 0
     shutil.copy(harness / "main.c", tmp_path / "main.c")
-    for name in ("nanostage_controller.h", "nanostage_controller.c"):
-        shutil.copy(tmp_path / "gen" / name, tmp_path / name)
     exe = tmp_path / "harness"
+    # the README's command
     subprocess.run(
-        [CC, *CFLAGS, "main.c", "nanostage_controller.c", "-o", str(exe), "-lm"],
+        [CC, *CFLAGS, "-Igen", "main.c", "gen/nanostage_controller.c", "-o", str(exe), "-lm"],
         cwd=tmp_path,
         check=True,
     )
