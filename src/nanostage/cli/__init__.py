@@ -31,6 +31,7 @@ COMMANDS = (
     "_friction_tour",
     "_estimate",
     "_identify",
+    "_export",
 )
 
 __all__ = [
