@@ -63,7 +63,7 @@ def test_conformance_at_rest_estimates_no_friction(kind):
     code, p, s = comp.pack(2e-6)
     out = np.zeros(comp_kernels.N_OUT)
     for _ in range(1000):
-        u_ff = comp_kernels.step(code, p, s, 0.0, 2e-6, out)
+        u_ff = comp_kernels.step(code, p, s, 0.0, 2e-6, 0.0, 0.0, out)
     assert u_ff == 0.0 and out[comp_kernels.OUT_FHAT] == 0.0
 
 
@@ -105,7 +105,7 @@ def test_unknown_compensator_code_is_refused():
             kind: ClassVar[str] = "bad"
 
     out = np.zeros(comp_kernels.N_OUT)
-    assert math.isnan(comp_kernels.step(99, np.zeros(1), np.zeros(1), 0.0, 0.0, out))
+    assert math.isnan(comp_kernels.step(99, np.zeros(1), np.zeros(1), 0.0, 0.0, 0.0, 0.0, out))
 
 
 def test_packing_an_unknown_code_is_refused_before_the_run():

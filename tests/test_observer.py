@@ -713,6 +713,6 @@ def test_messages_quote_the_bad_value():
             **{**GOOD, "Q": [[1, 2, 0, 0], [2, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}
         )
     with pytest.raises(
-        ValueError, match=r"r_schedule must be ConstantR or VelocityScaledR, got str"
+        ValueError, match=r"r_schedule must be one of ConstantR, VelocityScaledR, .*, got str"
     ):
         KalmanFrictionObserver(**{**GOOD, "r_schedule": "velocity"})

@@ -12,6 +12,7 @@ import naive
 from nanostage import PID, KalmanFrictionObserver, Stage, VelocityScaledR, simulate
 from nanostage.friction import LuGre, Stribeck
 from nanostage.sim.simulate import reference_at_control_rate
+from nanostage.sim import SIGNALS
 from nanostage.trajectory import point_to_point, sine
 
 LUGRE = dict(sigma0=1.25e5, sigma1=300.0, sigma2=2.0, Fc=0.2, Fs=0.25, vs=1e-4)
@@ -143,7 +144,7 @@ def test_result_exports(tmp_path):
     assert summary["stable"] is True
     assert summary["rms_error_nm"] == pytest.approx(res.rms_error() * 1e9)
     csv = np.loadtxt(tmp_path / "trace.csv", delimiter=",", skiprows=1)
-    assert csv.shape == (res.t.size, 10)
+    assert csv.shape == (res.t.size, len(SIGNALS))
     np.testing.assert_allclose(csv[:, 2], res.position, rtol=1e-9, atol=1e-18)
 
 

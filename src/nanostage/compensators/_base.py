@@ -30,6 +30,9 @@ class Compensator(ABC):
 
     code: ClassVar[int]
     kind: ClassVar[str]
+    #: the kernel reads the reference's velocity and acceleration (the loop evaluates
+    #: them only for such a compensator)
+    uses_reference: ClassVar[bool] = False
     _registry: ClassVar[dict[str, type[Compensator]]] = {}
 
     def __init_subclass__(cls, **kwargs) -> None:

@@ -15,7 +15,16 @@ from . import _kernels
 from ._base import Compensator
 from ._kernels import kalman as _kk
 from .kalman_model import as_covariance, discretize, stationary_prior
-from .schedules import ConstantR, VelocityScaledR, pack_schedule
+from .schedules import (
+    SCHEDULES,
+    ConstantR,
+    CovarianceMatchingR,
+    ReferenceScaledR,
+    RSchedule,
+    SageHusaR,
+    VelocityScaledR,
+    pack_schedule,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..stage import Stage
@@ -24,6 +33,9 @@ if TYPE_CHECKING:  # pragma: no cover
 PAPER_Q_NM = (100.0, 1e20, 1e35, 1e20)
 PAPER_R_NM = 1e27
 NM2_TO_M2 = 1e-18
+#: measurement variance (m^2) of a stage whose sensor has neither noise nor quantisation
+#: (1 pm standard deviation): the physical tuning needs a positive R
+R_IDEAL_SENSOR = 1e-24
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,8 +74,10 @@ class KalmanFrictionObserver(Compensator):
         Initial state estimate (SI); zeros if omitted.
     P0 : array_like, optional
         Initial covariance (SI); ``Q`` if omitted.
-    r_schedule : ConstantR or VelocityScaledR, optional
-        How ``R_k`` varies; constant if omitted.
+    r_schedule : RSchedule, optional
+        How ``R_k`` varies (:class:`ConstantR`, :class:`VelocityScaledR`,
+        :class:`ReferenceScaledR`, :class:`CovarianceMatchingR`, :class:`SageHusaR`);
+        constant if omitted.
 
     Attributes
     ----------
@@ -98,7 +112,7 @@ class KalmanFrictionObserver(Compensator):
     R: float
     x0: np.ndarray | None = None
     P0: np.ndarray | None = None
-    r_schedule: ConstantR | VelocityScaledR | None = None
+    r_schedule: RSchedule | None = None
     F: np.ndarray = field(init=False, repr=False)
     B: np.ndarray = field(init=False, repr=False)
     H: np.ndarray = field(init=False, repr=False)
@@ -118,10 +132,9 @@ class KalmanFrictionObserver(Compensator):
         set_(self, "x0", x0)
         set_(self, "P0", self.Q if self.P0 is None else as_covariance("P0", self.P0, 4))
         schedule = ConstantR() if self.r_schedule is None else self.r_schedule
-        if not isinstance(schedule, ConstantR | VelocityScaledR):
-            raise ValueError(
-                f"r_schedule must be ConstantR or VelocityScaledR, got {type(schedule).__name__}"
-            )
+        if not isinstance(schedule, SCHEDULES):
+            names = ", ".join(c.__name__ for c in SCHEDULES)
+            raise ValueError(f"r_schedule must be one of {names}, got {type(schedule).__name__}")
         set_(self, "r_schedule", schedule)
         F, B = discretize(self.mass, self.force_constant, self.period)
         for arr in (F, B):
@@ -178,6 +191,46 @@ class KalmanFrictionObserver(Compensator):
             ``KalmanFrictionObserver.paper(stage)``.
         """
         return cls.paper(stage)
+
+    @property
+    def uses_reference(self) -> bool:  # type: ignore[override]
+        """True for the reference-scaled R law (the loop then passes the reference speed)."""
+        return isinstance(self.r_schedule, ReferenceScaledR)
+
+    @classmethod
+    def physical(cls, stage: Stage, r_schedule: RSchedule | None = None) -> KalmanFrictionObserver:
+        """The paper's gain with ``R`` the nominal sensor's true variance.
+
+        ``R = sigma_n^2 + q^2 / 12`` (white noise and quantisation of the nominal stage's
+        interferometer; :data:`R_IDEAL_SENSOR` for an ideal one) and ``Q`` the paper's
+        scaled by ``R / R_paper``: the Kalman gain and the bandwidth depend only on the
+        ratios ``Q / R`` and equal :meth:`paper`'s at the start, but the innovations are
+        now measured against a physical variance, so NIS and the innovation-based R laws
+        mean something.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal stage (mass, force constant, rate, sensor noise and resolution).
+        r_schedule : RSchedule, optional
+            The R law; constant if omitted.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            The observer.
+        """
+        R = stage.sensor_noise**2 + stage.sensor_resolution**2 / 12.0
+        R = R if R > 0 else R_IDEAL_SENSOR
+        R_paper = PAPER_R_NM * NM2_TO_M2
+        return cls(
+            mass=stage.mass,
+            force_constant=stage.force_constant,
+            period=1.0 / stage.control_rate,
+            Q=np.array(PAPER_Q_NM) * NM2_TO_M2 * (R / R_paper),
+            R=R,
+            r_schedule=r_schedule,
+        )
 
     # -- scaled filter --------------------------------------------------------------
     @property
@@ -382,6 +435,36 @@ class KalmanFrictionObserver(Compensator):
         K = P[:, 0] / (P[0, 0] + Rs)
         return K * d / d[0]
 
+    def observer_matrices(self) -> tuple[np.ndarray, ...]:
+        """The stationary filter (constant R) as a linear observer, SI units.
+
+        ``x_k = (I - K H) F x_{k-1} + (I - K H) B u_{k-1} + K y_k``, ``F_hat_k = e_F' x_k``
+        with ``K`` from :meth:`steady_state_gain` (see
+        :mod:`nanostage.compensators.bandwidth`).
+
+        Returns
+        -------
+        tuple of numpy.ndarray
+            ``(A, b_u, b_y, c)``.
+        """
+        K = self.steady_state_gain()
+        IKH = np.eye(4) - np.outer(K, self.H)
+        return IKH @ self.F, IKH @ self.B, K, np.array([0.0, 0.0, 1.0, 0.0])
+
+    def disturbance_bandwidth_hz(self) -> float:
+        """-3 dB frequency of the force disturbance to ``F_hat`` of the stationary filter
+        (:func:`nanostage.compensators.bandwidth.bandwidth_hz`), the bandwidth every
+        compensator is matched on.
+
+        Returns
+        -------
+        float
+            Bandwidth (Hz).
+        """
+        from .bandwidth import bandwidth_hz
+
+        return bandwidth_hz(self.observer_matrices(), self.mass, self.period)
+
     def bandwidth_hz(self, R: float | None = None) -> float:
         """Observer bandwidth: the largest pole magnitude of the stationary filter, in Hz.
 
@@ -410,3 +493,103 @@ class KalmanFrictionObserver(Compensator):
         with np.errstate(divide="ignore", invalid="ignore"):
             s = np.log(z.astype(complex)) / self.period
         return float(np.max(np.abs(s)) / (2 * np.pi))
+
+
+class AdaptiveKalmanObserver(KalmanFrictionObserver):
+    """The paper's adaptive variant: R scaled with the estimated speed
+    (:class:`VelocityScaledR`), ``kind = "kalman-adaptive"``."""
+
+    kind: ClassVar[str] = "kalman-adaptive"
+
+    @classmethod
+    def for_stage(cls, stage: Stage) -> KalmanFrictionObserver:
+        """:meth:`KalmanFrictionObserver.paper` with ``adaptive=True``.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            The observer.
+        """
+        return cls.paper(stage, adaptive=True)
+
+
+class ReferenceScaledKalmanObserver(KalmanFrictionObserver):
+    """R scaled with the reference speed (:class:`ReferenceScaledR`), the paper's tuning
+    otherwise; ``kind = "kalman-reference"``."""
+
+    kind: ClassVar[str] = "kalman-reference"
+
+    @classmethod
+    def for_stage(cls, stage: Stage) -> KalmanFrictionObserver:
+        """The paper's Q and R with :meth:`ReferenceScaledR.paper`.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            The observer.
+        """
+        base = cls.paper(stage)
+        return cls(
+            base.mass,
+            base.force_constant,
+            base.period,
+            Q=base.Q,
+            R=base.R,
+            r_schedule=ReferenceScaledR.paper(),
+        )
+
+
+class MehraKalmanObserver(KalmanFrictionObserver):
+    """Innovation-based R by covariance matching (:class:`CovarianceMatchingR`) on the
+    physical tuning (:meth:`KalmanFrictionObserver.physical`); ``kind = "kalman-mehra"``."""
+
+    kind: ClassVar[str] = "kalman-mehra"
+
+    @classmethod
+    def for_stage(cls, stage: Stage) -> KalmanFrictionObserver:
+        """:meth:`physical` with a 2000-innovation window.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            The observer.
+        """
+        return cls.physical(stage, CovarianceMatchingR())
+
+
+class SageHusaKalmanObserver(KalmanFrictionObserver):
+    """Sage-Husa R with a forgetting factor (:class:`SageHusaR`) on the physical tuning;
+    ``kind = "kalman-sage-husa"``."""
+
+    kind: ClassVar[str] = "kalman-sage-husa"
+
+    @classmethod
+    def for_stage(cls, stage: Stage) -> KalmanFrictionObserver:
+        """:meth:`physical` with ``b = 0.9995``.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        KalmanFrictionObserver
+            The observer.
+        """
+        return cls.physical(stage, SageHusaR())

@@ -16,7 +16,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..compensators._kernels import N_OUT, OUT_FHAT, OUT_INNOV
+from ..compensators._kernels import N_OUT, OUT_FHAT, OUT_INNOV, OUT_NIS
 from ..compensators._kernels import step as compensator_step
 from ..control._kernels import pid_step
 from ..friction._kernels import step as friction_step
@@ -38,8 +38,8 @@ from ..stage import (
 )
 
 # output columns, one row per control period
-T_REF, T_X, T_Y, T_V, T_U, T_F, T_FHAT, T_INNOV = range(8)
-N_TRACE = 8
+T_REF, T_X, T_Y, T_V, T_U, T_F, T_FHAT, T_INNOV, T_NIS = range(9)
+N_TRACE = 9
 # status codes
 OK, DIVERGED, SATURATED, INTEGRATION = 0, 1, 2, 3
 # the loop's state carried from one chunk to the next (``carry``, see ``loop_init``):
@@ -67,8 +67,9 @@ def quantize(value, step):
 
 
 @njit(cache=True)
-def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
-    """Run the loop over ``ref`` (one reference sample per control period).
+def closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, carry):
+    """Run the loop over ``ref`` (one reference sample per control period); ``ref_d[k]``
+    is the reference velocity and acceleration at the same instant (the compensator's).
 
     Plant side: ``sp`` is the plant's ``Stage.pack()``, ``friction = (code, params,
     state)`` its friction model. Controller side: ``pid = (params, state, output_limit)``
@@ -130,7 +131,7 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
         oldest = head + 1 if head < delay else 0
         y = buf[oldest]
         # the compensator's feedforward F_hat / k_A, with its own nominal k_A
-        u_ff = compensator_step(ccode, cp, cs, u, y, cout)
+        u_ff = compensator_step(ccode, cp, cs, u, y, ref_d[k, 0], ref_d[k, 1], cout)
         e = ref[k] - y
         u_cmd = pid_step(pp, ps, e, u_ff, u_max)
         # DAC: quantised, within the current range
@@ -150,6 +151,7 @@ def closed_loop(sp, friction, pid, compensator, ref, rng, limits, trace, carry):
         trace[k, T_F] = f
         trace[k, T_FHAT] = cout[OUT_FHAT]
         trace[k, T_INNOV] = cout[OUT_INNOV]
+        trace[k, T_NIS] = cout[OUT_NIS]
         # plant over one control period
         period_flips = 0
         for _ in range(ratio):

@@ -64,6 +64,8 @@ class Run:
     carry: np.ndarray
     seed: int
     observer: str
+    reference: Trajectory | None = None
+    uses_reference: bool = False
     done: int = 0
     status: int = _loop.OK
     saturated: int = 0
@@ -77,6 +79,7 @@ class Run:
             self.pid,
             self.compensator,
             ref,
+            self.derivatives(ref.size),
             self.rng,
             self.limits,
             trace,
@@ -86,6 +89,16 @@ class Run:
         self.status = status
         self.saturated = n_sat
         return trace if n_done == ref.size else trace[:n_done]
+
+    def derivatives(self, size: int) -> np.ndarray:
+        """Reference velocity and acceleration at the next ``size`` control instants,
+        ``(size, 2)``: from the trajectory's exact evaluator for a compensator that reads
+        them, zeros otherwise."""
+        if not self.uses_reference or self.reference is None:
+            return np.zeros((size, 2))
+        t = np.arange(self.done, self.done + size) / self.plant.control_rate
+        _, v, a, _ = self.reference.at(t)
+        return np.ascontiguousarray(np.column_stack((v, a)))
 
     @property
     def finished(self) -> bool:
@@ -177,6 +190,8 @@ def prepare(
         carry=_loop.loop_init(sp, ref0),
         seed=seed,
         observer="none" if compensator is None else compensator.kind,
+        reference=reference,
+        uses_reference=compensator is not None and compensator.uses_reference,
     )
 
 

@@ -25,6 +25,7 @@ SIGNALS: dict[str, str] = {
     "friction": "N",
     "friction_estimate": "N",
     "innovation": "m",
+    "nis": "1",
 }
 
 
@@ -84,6 +85,10 @@ class SimulationResult:
         Observer's friction estimate (N); zeros without an observer.
     innovation : numpy.ndarray
         Observer innovation ``z - x_pred`` (m); zeros without an observer.
+    nis : numpy.ndarray
+        Normalised innovation squared ``nu^2 / (H P- H' + R_k)`` of a Kalman observer
+        (dimensionless, mean 1 for a consistent filter); zeros for the compensators
+        without an innovation covariance.
     stable : bool
         False if the run diverged or stayed saturated too long.
     reason : str
@@ -116,6 +121,7 @@ class SimulationResult:
     friction: np.ndarray
     friction_estimate: np.ndarray
     innovation: np.ndarray
+    nis: np.ndarray
     stable: bool
     reason: str = ""
     saturated_fraction: float = 0.0

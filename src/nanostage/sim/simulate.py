@@ -23,7 +23,7 @@ from ._runner import (  # noqa: F401  (the constants: re-exported where they alw
 from .result import SimulationResult
 from .verdicts import verdicts_of
 
-#: most control periods :func:`simulate` keeps in memory (10 float64 signals: 320 MB);
+#: most control periods :func:`simulate` keeps in memory (11 float64 signals: 350 MB);
 #: longer runs go through :func:`~nanostage.sim.simulate_to`, which streams
 MAX_RESULT_SAMPLES = 4_000_000
 
@@ -156,6 +156,7 @@ def simulate(
         friction=trace[:, _loop.T_F],
         friction_estimate=trace[:, _loop.T_FHAT],
         innovation=trace[:, _loop.T_INNOV],
+        nis=trace[:, _loop.T_NIS],
         stable=run.stable,
         reason=run.reason(),
         saturated_fraction=run.saturated / max(n_done, 1),

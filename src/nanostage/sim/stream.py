@@ -53,6 +53,7 @@ def _signals(trace: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
         "friction": trace[:, _loop.T_F],
         "friction_estimate": trace[:, _loop.T_FHAT],
         "innovation": trace[:, _loop.T_INNOV],
+        "nis": trace[:, _loop.T_NIS],
     }
 
 
