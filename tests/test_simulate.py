@@ -11,8 +11,8 @@ import pytest
 import naive
 from nanostage import PID, KalmanFrictionObserver, Stage, VelocityScaledR, simulate
 from nanostage.friction import LuGre, Stribeck
-from nanostage.sim.simulate import reference_at_control_rate
 from nanostage.sim import SIGNALS
+from nanostage.sim.simulate import reference_at_control_rate
 from nanostage.trajectory import point_to_point, sine
 
 LUGRE = dict(sigma0=1.25e5, sigma1=300.0, sigma2=2.0, Fc=0.2, Fs=0.25, vs=1e-4)

@@ -22,7 +22,15 @@ if TYPE_CHECKING:  # pragma: no cover
     import argparse
 
 #: the subcommand modules, in the order of ``nanostage --help``
-COMMANDS = ("_simulate", "_reproduce", "_tune", "_friction_tour", "_estimate", "_identify")
+COMMANDS = (
+    "_simulate",
+    "_reproduce",
+    "_tune",
+    "_friction_tour",
+    "_estimate",
+    "_identify",
+    "_compare",
+)
 
 __all__ = [
     "EXIT_SIGINT",

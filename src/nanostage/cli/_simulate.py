@@ -124,11 +124,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     pid = PID.for_stage(stage, args.bandwidth_hz)
     observer = None
     if args.observer != "none":
+        from ..studies.controllers import build_compensator
         from ._reproduce import load_configs
 
         constant, adaptive = load_configs(args.observer_config)
-        cfg = adaptive if args.observer == "kalman-adaptive" else constant
-        observer = cfg.build(stage.mass, stage.force_constant, stage.control_period)
+        observer = build_compensator(args.observer, stage, config=constant, adaptive=adaptive)
     trace_name = None if args.no_trace else f"trace.{args.trace_format}"
     with staged_directory(args.out) as out:
         run = simulate_to(
@@ -223,7 +223,18 @@ def add_parser(sub) -> None:
         help="rest before, between and after the legs of the linear move (s)",
     )
     sim.add_argument("--no-return", action="store_true", help="linear move without return")
-    sim.add_argument("--observer", choices=["none", "kalman", "kalman-adaptive"], default="kalman")
+    from ..studies.controllers import compensator_kinds
+
+    sim.add_argument(
+        "--compensator",
+        "--observer",
+        dest="observer",
+        choices=compensator_kinds(),
+        default="kalman",
+        help="friction compensator fed forward beside the PID, designed on the nominal "
+        "stage; kalman and kalman-adaptive take --observer-config (default: kalman; "
+        "--observer is the same option)",
+    )
     sim.add_argument(
         "--observer-config",
         type=existing_file,

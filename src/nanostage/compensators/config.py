@@ -12,6 +12,12 @@
     exponent = 2.0
     max_factor = 1e4
 
+``kind`` is one of ``constant`` (no other keys), ``velocity-scaled`` and
+``reference-scaled`` (``reference_velocity``, ``exponent``, ``max_factor``: on the
+estimated or the reference speed), ``covariance-matching`` (``window``, ``floor_factor``,
+``max_factor``) and ``sage-husa`` (``forgetting``, ``floor_factor``, ``max_factor``); see
+:mod:`nanostage.compensators.schedules`.
+
 The mass, force constant and period come from the stage (or the log) the observer runs on.
 """
 
@@ -28,9 +34,24 @@ from .. import _validate as check
 from ..io import atomic_write_text
 from ..io.tomlfile import read_toml
 from .kalman import NM2_TO_M2, PAPER_Q_NM, PAPER_R_NM, KalmanFrictionObserver
-from .schedules import ConstantR, VelocityScaledR
+from .schedules import (
+    SCHEDULES,
+    ConstantR,
+    CovarianceMatchingR,
+    ReferenceScaledR,
+    RSchedule,
+    SageHusaR,
+    VelocityScaledR,
+)
 
-_SCHEDULE_KEYS = {"kind", "reference_velocity", "exponent", "max_factor"}
+#: TOML kind -> (law, its keys besides kind)
+_LAWS: dict[str, tuple[type, tuple[str, ...]]] = {
+    "velocity-scaled": (VelocityScaledR, ("reference_velocity", "exponent", "max_factor")),
+    "reference-scaled": (ReferenceScaledR, ("reference_velocity", "exponent", "max_factor")),
+    "covariance-matching": (CovarianceMatchingR, ("window", "floor_factor", "max_factor")),
+    "sage-husa": (SageHusaR, ("forgetting", "floor_factor", "max_factor")),
+}
+_SCHEDULE_KEYS = {"kind"} | {k for _, keys in _LAWS.values() for k in keys}
 
 
 @dataclass(frozen=True)
@@ -44,8 +65,8 @@ class ObserverConfig:
         each >= 0.
     R : float
         Measurement variance (m^2), > 0.
-    r_schedule : ConstantR or VelocityScaledR
-        How R varies with the estimated velocity.
+    r_schedule : RSchedule
+        How R varies (any law of :data:`~nanostage.compensators.schedules.SCHEDULES`).
 
     Examples
     --------
@@ -56,7 +77,7 @@ class ObserverConfig:
 
     Q: tuple[float, float, float, float]
     R: float
-    r_schedule: ConstantR | VelocityScaledR = field(default_factory=ConstantR)
+    r_schedule: RSchedule = field(default_factory=ConstantR)
 
     def __post_init__(self) -> None:
         # a string is iterable too ("1234" would read as 1, 2, 3, 4): only a sequence
@@ -68,10 +89,10 @@ class ObserverConfig:
         q = tuple(check.nonnegative(n, v) for n, v in zip(names, self.Q, strict=True))
         object.__setattr__(self, "Q", q)
         object.__setattr__(self, "R", check.positive("R", self.R, "m^2"))
-        if not isinstance(self.r_schedule, ConstantR | VelocityScaledR):
+        if not isinstance(self.r_schedule, SCHEDULES):
+            names = ", ".join(c.__name__ for c in SCHEDULES)
             raise ValueError(
-                "r_schedule must be ConstantR or VelocityScaledR, "
-                f"got {type(self.r_schedule).__name__}"
+                f"r_schedule must be one of {names}, got {type(self.r_schedule).__name__}"
             )
 
     @classmethod
@@ -131,13 +152,11 @@ class ObserverConfig:
             ``{"observer": {"Q": [...], "R": ..., "r_schedule": {...}}}``.
         """
         table: dict[str, Any] = {"Q": list(self.Q), "R": self.R}
-        if isinstance(self.r_schedule, VelocityScaledR):
-            table["r_schedule"] = {
-                "kind": "velocity-scaled",
-                "reference_velocity": self.r_schedule.reference_velocity,
-                "exponent": self.r_schedule.exponent,
-                "max_factor": self.r_schedule.max_factor,
-            }
+        for kind, (law, keys) in _LAWS.items():
+            if type(self.r_schedule) is law:
+                table["r_schedule"] = {"kind": kind} | {
+                    k: getattr(self.r_schedule, k) for k in keys
+                }
         return {"observer": table}
 
     @classmethod
@@ -169,7 +188,7 @@ class ObserverConfig:
         for key in ("Q", "R"):
             if key not in table:
                 raise ValueError(f"{source}: [observer] is missing {key}")
-        schedule: ConstantR | VelocityScaledR = ConstantR()
+        schedule: RSchedule = ConstantR()
         try:
             if "r_schedule" in table:
                 sched = table["r_schedule"]
@@ -182,13 +201,20 @@ class ObserverConfig:
                         f"(allowed: {', '.join(sorted(_SCHEDULE_KEYS))})"
                     )
                 kind = sched.get("kind", "constant")
-                if kind == "velocity-scaled":
+                if kind in _LAWS:
+                    law, keys = _LAWS[kind]
                     args = {k: v for k, v in sched.items() if k != "kind"}
-                    schedule = VelocityScaledR(**args)
+                    wrong = sorted(set(args) - set(keys))
+                    if wrong:
+                        raise ValueError(
+                            f"key(s) {', '.join(wrong)} do not belong to kind {kind!r} in "
+                            f"[observer.r_schedule] (allowed: {', '.join(keys)})"
+                        )
+                    schedule = law(**args)
                 elif kind != "constant" or len(sched) > 1:
                     raise ValueError(
                         "[observer.r_schedule] kind must be 'constant' (no other keys) or "
-                        f"'velocity-scaled', got {kind!r}"
+                        f"one of {', '.join(repr(k) for k in _LAWS)}, got {kind!r}"
                     )
             return cls(Q=table["Q"], R=table["R"], r_schedule=schedule)
         except (ValueError, TypeError) as exc:

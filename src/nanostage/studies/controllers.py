@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import enum
 
-from ..compensators import KalmanFrictionObserver, ObserverConfig
+from ..compensators import Compensator, KalmanFrictionObserver, ObserverConfig, registered
 from ..control import PID
 from ..stage import Stage
 
@@ -83,3 +83,53 @@ def build_controller(
         R=base.R * r_scale,
         r_schedule=base.r_schedule,
     )
+
+
+def compensator_kinds() -> tuple[str, ...]:
+    """``"none"`` and every registered compensator kind, in registration order.
+
+    Returns
+    -------
+    tuple of str
+        The choices of ``--observer`` / ``--compensator`` and of ``nanostage compare``.
+    """
+    return ("none", *registered())
+
+
+def build_compensator(
+    kind: str,
+    nominal: Stage,
+    *,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+) -> Compensator | None:
+    """The compensator of registry ``kind`` (None for ``"none"``), designed on ``nominal``.
+
+    ``"kalman"`` and ``"kalman-adaptive"`` take their tuning from ``config`` and
+    ``adaptive`` when given (an ``observer.toml``); every other kind is its class's
+    :meth:`~nanostage.compensators.Compensator.for_stage` (DOB and ESO matched to the
+    Kalman observer's bandwidth, the feedforward from the nominal friction model).
+
+    Parameters
+    ----------
+    kind : str
+        One of :func:`compensator_kinds`.
+    nominal : Stage
+        The design model.
+    config, adaptive : ObserverConfig, optional
+        Observer tunings for ``"kalman"`` and ``"kalman-adaptive"``.
+
+    Returns
+    -------
+    Compensator or None
+        The compensator.
+    """
+    kinds = compensator_kinds()
+    if kind not in kinds:
+        raise ValueError(f"compensator must be one of {', '.join(kinds)}, got {kind!r}")
+    if kind == "none":
+        return None
+    cfg = {"kalman": config, "kalman-adaptive": adaptive}.get(kind)
+    if cfg is not None:
+        return cfg.build(nominal.mass, nominal.force_constant, nominal.control_period)
+    return registered()[kind].for_stage(nominal)
