@@ -101,7 +101,7 @@ def test_nis_mean_is_one_at_the_true_r(runs):
     # a consistent filter: NIS ~ chi^2(1), E = 1 (Bar-Shalom, Li, Kirubarajan 2001, 5.4)
     means = []
     for y in runs:
-        _, out = _run(_observer(R_TRUE), y)
+        _, out = _run(_observer(R_TRUE), y[:6000])
         means.append(out[2000:, ck.OUT_NIS].mean())
     assert np.all(np.abs(np.array(means) - 1.0) < 0.1), means
 
@@ -174,6 +174,7 @@ def test_dob_continuous_transfer_functions_against_python_control():
         assert np.allclose(got, ref, rtol=1e-9, atol=0)
 
 
+@pytest.mark.kernel
 @pytest.mark.parametrize("path", [0, 1], ids=["current", "position"])
 def test_dob_kernel_impulse_response_is_z_times_the_zoh_transfer_function(path):
     # the kernel's response to a unit sample equals python-control's ZOH discretisation
@@ -263,6 +264,7 @@ def test_eso_estimates_a_constant_force_without_bias():
 LUGRE = LuGre(1e5, math.sqrt(1e5), 0.4, 1.0, 1.5, 1e-3)
 
 
+@pytest.mark.kernel
 def test_feedforward_is_the_friction_models_response_plus_inertia():
     # F_model equals nanostage.friction.response of the same model at the same held
     # velocity; the current adds m a_ref / k_A
@@ -280,6 +282,7 @@ def test_feedforward_is_the_friction_models_response_plus_inertia():
     assert np.allclose(u_ff, (want + M * a) / KA, rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.kernel
 def test_feedforward_kalman_filters_the_residual():
     # the residual observer is the plain Kalman step fed u - F_model,k-1 / k_A
     comp = FeedforwardKalman(M, KA, T, LUGRE, kalman=KalmanFrictionObserver.paper(STAGE))

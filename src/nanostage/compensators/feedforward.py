@@ -146,7 +146,11 @@ class FeedforwardKalman(ModelFeedforward):
 
     Parameters
     ----------
-    mass, force_constant, period, friction, inertia
+    mass, force_constant, period : float
+        As :class:`ModelFeedforward`.
+    friction : FrictionModel
+        As :class:`ModelFeedforward`.
+    inertia : bool
         As :class:`ModelFeedforward`.
     kalman : KalmanFrictionObserver, optional
         The residual's observer; the paper's tuning if omitted.

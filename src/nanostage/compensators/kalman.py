@@ -497,7 +497,21 @@ class KalmanFrictionObserver(Compensator):
 
 class AdaptiveKalmanObserver(KalmanFrictionObserver):
     """The paper's adaptive variant: R scaled with the estimated speed
-    (:class:`VelocityScaledR`), ``kind = "kalman-adaptive"``."""
+    (:class:`VelocityScaledR`), ``kind = "kalman-adaptive"``.
+
+    Parameters
+    ----------
+    mass, force_constant, period : float
+        As :class:`KalmanFrictionObserver`.
+    Q : array_like
+        As :class:`KalmanFrictionObserver`.
+    R : float
+        As :class:`KalmanFrictionObserver`.
+    x0, P0 : array_like, optional
+        As :class:`KalmanFrictionObserver`.
+    r_schedule : RSchedule, optional
+        As :class:`KalmanFrictionObserver` (:meth:`for_stage` sets the kind's law).
+    """
 
     kind: ClassVar[str] = "kalman-adaptive"
 
@@ -520,7 +534,21 @@ class AdaptiveKalmanObserver(KalmanFrictionObserver):
 
 class ReferenceScaledKalmanObserver(KalmanFrictionObserver):
     """R scaled with the reference speed (:class:`ReferenceScaledR`), the paper's tuning
-    otherwise; ``kind = "kalman-reference"``."""
+    otherwise; ``kind = "kalman-reference"``.
+
+    Parameters
+    ----------
+    mass, force_constant, period : float
+        As :class:`KalmanFrictionObserver`.
+    Q : array_like
+        As :class:`KalmanFrictionObserver`.
+    R : float
+        As :class:`KalmanFrictionObserver`.
+    x0, P0 : array_like, optional
+        As :class:`KalmanFrictionObserver`.
+    r_schedule : RSchedule, optional
+        As :class:`KalmanFrictionObserver` (:meth:`for_stage` sets the kind's law).
+    """
 
     kind: ClassVar[str] = "kalman-reference"
 
@@ -551,7 +579,21 @@ class ReferenceScaledKalmanObserver(KalmanFrictionObserver):
 
 class MehraKalmanObserver(KalmanFrictionObserver):
     """Innovation-based R by covariance matching (:class:`CovarianceMatchingR`) on the
-    physical tuning (:meth:`KalmanFrictionObserver.physical`); ``kind = "kalman-mehra"``."""
+    physical tuning (:meth:`KalmanFrictionObserver.physical`); ``kind = "kalman-mehra"``.
+
+    Parameters
+    ----------
+    mass, force_constant, period : float
+        As :class:`KalmanFrictionObserver`.
+    Q : array_like
+        As :class:`KalmanFrictionObserver`.
+    R : float
+        As :class:`KalmanFrictionObserver`.
+    x0, P0 : array_like, optional
+        As :class:`KalmanFrictionObserver`.
+    r_schedule : RSchedule, optional
+        As :class:`KalmanFrictionObserver` (:meth:`for_stage` sets the kind's law).
+    """
 
     kind: ClassVar[str] = "kalman-mehra"
 
@@ -574,7 +616,21 @@ class MehraKalmanObserver(KalmanFrictionObserver):
 
 class SageHusaKalmanObserver(KalmanFrictionObserver):
     """Sage-Husa R with a forgetting factor (:class:`SageHusaR`) on the physical tuning;
-    ``kind = "kalman-sage-husa"``."""
+    ``kind = "kalman-sage-husa"``.
+
+    Parameters
+    ----------
+    mass, force_constant, period : float
+        As :class:`KalmanFrictionObserver`.
+    Q : array_like
+        As :class:`KalmanFrictionObserver`.
+    R : float
+        As :class:`KalmanFrictionObserver`.
+    x0, P0 : array_like, optional
+        As :class:`KalmanFrictionObserver`.
+    r_schedule : RSchedule, optional
+        As :class:`KalmanFrictionObserver` (:meth:`for_stage` sets the kind's law).
+    """
 
     kind: ClassVar[str] = "kalman-sage-husa"
 

@@ -110,7 +110,16 @@ class ReferenceScaledR(VelocityScaledR):
     ``R_k = R min(1 + (|v_ref,k| / reference_velocity)**exponent, max_factor)``. The
     schedule is fixed by the trajectory (deterministic, as trajectory-driven machines
     schedule their gains): noise on the velocity estimate cannot feed back into the
-    gain. Parameters as :class:`VelocityScaledR`.
+    gain.
+
+    Parameters
+    ----------
+    reference_velocity : float
+        Reference speed (m/s) at which ``R`` has doubled, > 0.
+    exponent : float
+        Growth exponent, in (0, 8].
+    max_factor : float
+        Upper limit of the scaling, >= 1.
 
     Examples
     --------
