@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 
+import numpy as np
 import pytest
 
 from nanostage import Stage
@@ -84,3 +85,23 @@ def test_toml_refuses_a_key_of_another_law():
     }
     with pytest.raises(ValueError, match="window do not belong to kind 'sage-husa'"):
         ObserverConfig.from_dict(data)
+
+
+@pytest.mark.parametrize("kind", ["feedforward+kalman", "kalman-mehra"])
+def test_chunked_run_continues_exactly_for_stateful_and_reference_reading_kinds(kind):
+    # the reference derivatives are evaluated per chunk at the chunk's own instants, and
+    # the adaptive law's window lives in the compensator state: chunks of 700 periods give
+    # the single run bit for bit (as tests/test_long_runs.py checks for the paper's kinds)
+    from nanostage import PID, simulate, sine
+    from nanostage.sim import SIGNALS, simulate_to
+
+    stage = Stage.default()
+    ref = sine(2e-6, 1.0, 0.4, stage.control_rate)
+    pid = PID.for_stage(stage)
+    comp = registered()[kind].for_stage(stage)
+    whole = simulate(stage, ref, pid, comp, seed=2)
+    chunks = []
+    simulate_to(chunks.append, stage, ref, pid, comp, seed=2, chunk_samples=700)
+    for name in SIGNALS:
+        got = [c[name] for c in chunks]
+        assert np.array_equal(np.concatenate(got), getattr(whole, name)), name
