@@ -11,6 +11,7 @@ import pytest
 import naive
 from nanostage import PID, KalmanFrictionObserver, Stage, VelocityScaledR, simulate
 from nanostage.friction import LuGre, Stribeck
+from nanostage.sim import SIGNALS
 from nanostage.sim.simulate import reference_at_control_rate
 from nanostage.trajectory import point_to_point, sine
 
@@ -143,7 +144,7 @@ def test_result_exports(tmp_path):
     assert summary["stable"] is True
     assert summary["rms_error_nm"] == pytest.approx(res.rms_error() * 1e9)
     csv = np.loadtxt(tmp_path / "trace.csv", delimiter=",", skiprows=1)
-    assert csv.shape == (res.t.size, 10)
+    assert csv.shape == (res.t.size, len(SIGNALS))
     np.testing.assert_allclose(csv[:, 2], res.position, rtol=1e-9, atol=1e-18)
 
 

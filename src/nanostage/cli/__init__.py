@@ -27,6 +27,7 @@ COMMANDS = (
     "_reproduce",
     "_tune",
     "_analyze",
+    "_compare",
     "_sweep",
     "_friction_tour",
     "_estimate",
