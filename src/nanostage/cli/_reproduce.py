@@ -16,7 +16,6 @@ from ._common import (
     file_link,
     load_stages,
     number,
-    out_dir,
     pid_design,
     stage_label,
 )

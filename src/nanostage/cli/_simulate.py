@@ -24,7 +24,6 @@ from ._common import (
     existing_file,
     load_stages,
     number,
-    out_dir,
     pid_design,
 )
 

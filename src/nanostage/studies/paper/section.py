@@ -9,7 +9,6 @@ links each row to the figures its source cites and to an explanation where one i
 from __future__ import annotations
 
 import re
-from collections import Counter
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -21,8 +20,6 @@ from .._study import CONSTANT_R_ANCHOR
 from . import data
 from .comparison import (
     NOT_EVALUATED,
-    NOT_REPRODUCED,
-    PARTLY,
     PARTLY_FACTOR,
     REPRODUCED,
     VALUE_FACTOR,

@@ -7,7 +7,7 @@ with and without its ceiling on R. Prints the NRMSE, the mean closed-loop NIS, t
 over the prior R and the RMS innovation: the NIS far above 1 at the true sensor variance
 shows that the innovations measure the friction model's error, not the sensor.
 
-Run: ``python examples/09_adaptive_r_in_the_loop.py``
+Run: ``python examples/12_adaptive_r_in_the_loop.py``
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ H3  The linear-move gain of the observer is capped by the sensor noise floor. Th
 M   Why the calibrated stage misses the linear-move gain: the 10 mm move on the preset
     paper-calibrated as calibrated and with its break-away removed (static = Coulomb).
 
-    .venv/bin/python examples/10_calibration_hypotheses.py [h1] [h2] [h3] [m] [all]
+    .venv/bin/python examples/11_calibration_hypotheses.py [h1] [h2] [h3] [m] [all]
 
 Without arguments it runs H2 (closed-loop poles, a second); ``all`` runs every one (H1,
 H3 and M simulate: a few minutes on two shared cores).
