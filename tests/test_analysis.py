@@ -14,11 +14,19 @@ from nanostage import KalmanFrictionObserver, Stage, simulate
 from nanostage.analysis import (
     analyze,
     analyze_loop,
+    compensator_system,
     continuous_plant,
     discrete_plant,
     kalman_gain,
+    linear_kinds,
     loop_systems,
     pid_system,
+)
+from nanostage.compensators import (
+    DisturbanceObserver,
+    ExtendedStateObserver,
+    ModelFeedforward,
+    registered,
 )
 from nanostage.control import PID, _kernels, pid_init
 from nanostage.friction import Coulomb
@@ -206,6 +214,132 @@ def test_results_are_named_and_json_ready(stage, pid):
     assert bw[0] > bw[1] > bw[2]
 
 
+# -- linear forms of the compensators -----------------------------------------------------
+def test_every_registered_kind_has_a_linear_form():
+    assert linear_kinds() == tuple(registered())
+
+
+@pytest.mark.parametrize("kind", ["dob", "eso"])
+def test_linear_form_is_the_compiled_observer_step(stage, kind):
+    """compensator_system of the DOB and the ESO against their kernel
+    (compensators._kernels.linear.linear_step, the loop's step) on random (u, y) inputs:
+    python-control's forced response of the 2-input system is the kernel's output."""
+    from nanostage.compensators import _kernels as ck
+
+    comp = registered()[kind].for_stage(stage)
+    code, p, s = comp.pack(0.0)
+    rng = np.random.default_rng(3)
+    n = 200
+    u = rng.normal(size=n)
+    y = 1e-7 * rng.normal(size=n)
+    out = np.zeros(ck.N_OUT)
+    # the kernel reads the command of the previous period: u_{k-1} at step k
+    u_prev = np.concatenate(([0.0], u[:-1]))
+    kernel = np.array([ck.step(code, p, s, u_prev[k], y[k], 0.0, 0.0, out) for k in range(n)])
+    sys = compensator_system(comp)
+    t = np.arange(n) * comp.period
+    got = np.ravel(ct.forced_response(sys, T=t, U=np.vstack((u, y))).outputs)
+    np.testing.assert_allclose(got, kernel, rtol=1e-7, atol=1e-9 * abs(kernel).max())
+
+
+def test_dob_linear_form_is_its_binomial_q_filter(stage):
+    """The DOB's command path is the ZOH equivalent of Q(s) = 1 / (tau s + 1)^n
+    (python-control c2d of the closed form; the kernel reads u_{k-1}, the ZOH
+    equivalent's own one-period lag); its position path is z times the ZOH of
+    -m s^2 Q(s) / k_A (the class docstring's discretisation); its poles the n-fold
+    exp(-T / tau)."""
+    dob = DisturbanceObserver.for_stage(stage)
+    T, tau, n = dob.period, dob.time_constant, dob.order
+    s = ct.tf("s")
+    Q = 1 / (tau * s + 1) ** n
+    f = np.array([1.0, 30.0, 300.0, 2000.0])
+    z = np.exp(2j * np.pi * f * T)
+    sys = compensator_system(dob)
+    q_zoh = np.asarray(ct.c2d(Q, T, "zoh")(z))
+    # u_ff / u = (k_A Q) / k_A
+    np.testing.assert_allclose(np.asarray(sys[0, 0](z)), q_zoh, rtol=1e-6)
+    inv = np.asarray(ct.c2d(-dob.mass * s**2 * Q, T, "zoh")(z))
+    np.testing.assert_allclose(np.asarray(sys[0, 1](z)), z * inv / dob.force_constant, rtol=1e-6)
+    # an n-fold pole: compare the characteristic polynomials (the roots of a multiple
+    # pole are ill-conditioned)
+    np.testing.assert_allclose(np.poly(sys.A), np.poly(np.full(n, math.exp(-T / tau))), atol=1e-9)
+
+
+def test_eso_linear_form_has_the_bandwidth_parameterised_poles(stage):
+    """The ESO's error dynamics have the triple eigenvalue beta = exp(-omega_o T) (Gao
+    2003, discretised); python-control's acker on the dual system places the same gain;
+    and the low-frequency map y -> u_ff is the nominal inverse plant, -m s^2 / k_A
+    (m dv/dt = k_A i - F read for F)."""
+    eso = ExtendedStateObserver.for_stage(stage)
+    sys = compensator_system(eso)
+    beta = eso.design_pole
+    np.testing.assert_allclose(np.poly(sys.A), np.poly(np.full(3, beta)), atol=1e-9)
+    phi, _ = eso.model()
+    h = np.array([[1.0, 0.0, 0.0]])
+    # dual system: eig(Phi' - (H Phi)' K) placed, L = K' (the current-form observer
+    # (I - L H) Phi = Phi - L (H Phi))
+    L = np.ravel(ct.acker(phi.T, (h @ phi).T, np.full(3, beta)))
+    np.testing.assert_allclose(eso.gain(), L, rtol=1e-6)
+    # ESO error dynamics (I - L H) Phi: its characteristic polynomial (z - beta)^3
+    IKH = np.eye(3) - np.outer(eso.gain(), h[0])
+    np.testing.assert_allclose(np.poly(IKH @ phi), np.poly(np.full(3, beta)), atol=1e-9)
+    f = 0.2
+    w = 2 * np.pi * f
+    got = complex(sys[0, 1](np.exp(1j * w * eso.period)))
+    # F = k_A i - m s^2 y: the position path -m s^2 / k_A at s = j w
+    expected = eso.mass * w**2 / eso.force_constant
+    assert got.real == pytest.approx(expected, rel=1e-3)
+
+
+def test_model_feedforward_is_outside_the_loop(stage, pid):
+    """The model feedforward reads the reference only: its kernel at v_ref = a_ref = 0
+    returns 0 for any (u, y) (LuGre at rest from a zero bristle state), its linear form is
+    the zero map and its loop is the PID's, margin for margin."""
+    from nanostage.compensators import _kernels as ck
+
+    ff = ModelFeedforward.for_stage(stage)
+    code, p, s = ff.pack(0.0)
+    out = np.zeros(ck.N_OUT)
+    rng = np.random.default_rng(1)
+    values = [
+        ck.step(code, p, s, rng.normal(), 1e-6 * rng.normal(), 0.0, 0.0, out) for _ in range(50)
+    ]
+    assert np.all(np.asarray(values) == 0.0)
+    assert np.all(np.asarray(compensator_system(ff).D) == 0.0)
+    result = analyze(stage, pid, ff)
+    a, b = result["pid"], result["pid+feedforward"]
+    for key in ("crossover_hz", "phase_margin_deg", "disk_margin", "peak_sensitivity"):
+        assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-12)
+
+
+def test_kalman_variants_freeze_at_their_nominal_r(stage, pid):
+    """Mehra and Sage-Husa at their prior R: the physical tuning is the paper's Q and R
+    times one factor, and the DARE's gain is invariant to a common scale of Q and R, so
+    their loops are the paper's; feedforward + Kalman is its Kalman's loop; the
+    reference-scaled R frozen at a speed is the velocity-scaled one at that speed (one
+    law, R (1 + (v / v_ref)^2))."""
+    kinds = ("kalman-mehra", "kalman-sage-husa", "feedforward+kalman")
+    comps = [registered()[k].for_stage(stage) for k in kinds]
+    paper_kf = KalmanFrictionObserver.paper(stage)
+    result = analyze(stage, pid, [paper_kf, *comps])
+    for kind in kinds:
+        np.testing.assert_allclose(
+            result[f"pid+{kind}"].loop_gain, result["pid+kf"].loop_gain, rtol=1e-6
+        )
+    for comp in comps[:2]:
+        # the adaptive law frozen: the same gain as the constant-R observer at its R
+        same = KalmanFrictionObserver(comp.mass, comp.force_constant, comp.period, comp.Q, comp.R)
+        np.testing.assert_allclose(kalman_gain(comp, comp.R), kalman_gain(same, same.R))
+    ref = registered()["kalman-reference"].for_stage(stage)
+    vel = KalmanFrictionObserver.paper(stage, adaptive=True)
+    both = analyze(stage, pid, [ref, vel], speeds=(4e-4,))
+    np.testing.assert_allclose(
+        both["pid+kalman-reference @ 0.4 mm/s"].loop_gain,
+        both["pid+kf-adaptive @ 0.4 mm/s"].loop_gain,
+        rtol=1e-9,
+    )
+
+
 # -- against the simulated loop -----------------------------------------------------------
 def _quiet(stage: Stage, **changes) -> Stage:
     """No friction (Coulomb 1e-300 N: the static kernel with nothing to stick on), no noise,
@@ -254,7 +388,13 @@ def _db_deg(ratio: complex) -> tuple[float, float]:
 
 @pytest.mark.parametrize(
     ("observer", "mode_hz", "command_delay"),
-    [("none", None, 0), ("kalman", None, 0), ("kalman", 250.0, 1)],
+    [
+        ("none", None, 0),
+        ("kalman", None, 0),
+        ("kalman", 250.0, 1),
+        ("dob", None, 0),
+        ("eso", None, 0),
+    ],
 )
 def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(
     stage, observer, mode_hz, command_delay
@@ -271,14 +411,16 @@ def test_sensitivity_and_process_sensitivity_match_the_simulated_loop(
     S as E/R: the reference to error of a small sine, equal to S for the PID alone; with
     the observer E/R is its own closed-loop map (reference_to_error), checked the same way.
     The third case has a 250 Hz mode (the kernel's exact two-body ZOH) and one period of
-    command delay.
+    command delay; the last two are the DOB and the ESO (their registered linear forms).
     """
     mode = None if mode_hz is None else FlexibleMode(mode_hz, damping=0.02, mass_ratio=0.2)
     plant = _quiet(stage, mode=mode, command_delay=command_delay)
     # on the stage with a mode, the PID its mode rule allows (22 Hz): the loop the
     # analysis calls stable
     pid = PID.for_stage(plant, min(80.0, 0.99 * PID.max_bandwidth_hz(plant)))
-    comp = None if observer == "none" else KalmanFrictionObserver.paper(plant)
+    comp = None if observer == "none" else registered()[observer].for_stage(plant)
+    if observer == "kalman":
+        comp = KalmanFrictionObserver.paper(plant)
     loop = analyze_loop(plant, pid, comp)
     rate = plant.control_rate
     dt = 1.0 / (plant.sensor_rate * plant.substeps)
@@ -338,6 +480,34 @@ def test_frozen_gain_of_the_velocity_scaled_observer_matches_the_loop_at_speed(s
             assert abs(db) > 3.0 and abs(deg) > 30.0
 
 
+def test_frozen_gain_of_the_reference_scaled_observer_is_the_loop_on_a_ramp(stage):
+    """The reference-scaled R on a ramp at 1 mm/s is R (1 + (v / v_ref)^2) = 2501 R at
+    every step (the reference speed is exact): the simulated loop's force response (the
+    ripple method) is the frozen-gain loop's at that speed within 0.5 dB and 3 degrees,
+    and the nominal-R loop's is more than 3 dB and 30 degrees away at 10 Hz."""
+    plant = _quiet(stage)
+    pid = PID.for_stage(plant, 80.0)
+    comp = registered()["kalman-reference"].for_stage(plant)
+    v, A = 1e-3, 1e-2
+    frozen = analyze_loop(plant, pid, comp, speed=v)
+    at_rest = analyze_loop(plant, pid, comp, speed=0.0)
+    dt = 1.0 / (plant.sensor_rate * plant.substeps)
+    for f in (10.0, 30.0):
+        duration = SETTLE_S + max(0.1, 3.0 / f)
+        ripple = plant.replace(ripple_amplitude=A, ripple_period=v / f)
+        ramp = _trajectory(lambda t: (v * t, v + 0 * t), duration, plant.control_rate)
+        run = simulate(ripple, ramp, pid, comp)
+        w = run.t >= SETTLE_S
+        force = A * np.sin(2 * np.pi * run.position / (v / f))
+        ps = -_phasor(run.t[w], run.error[w], f) / _phasor(run.t[w], force[w], f)
+        db, deg = _db_deg(ps / complex(frozen.force_sensitivity(f, hold=dt)[0]))
+        assert abs(db) < 0.5 and abs(deg) < 3.0, (f, db, deg)
+        if f == 10.0:
+            # the loop at the nominal R (speed 0) is far from it: the check discriminates
+            db, deg = _db_deg(ps / complex(at_rest.force_sensitivity(f, hold=dt)[0]))
+            assert abs(db) > 3.0 and abs(deg) > 30.0
+
+
 # -- command line -------------------------------------------------------------------------
 def test_analyze_writes_the_metrics_of_each_loop_and_the_figures(tmp_path, capsys):
     import json
@@ -368,7 +538,8 @@ def test_analyze_writes_the_metrics_of_each_loop_and_the_figures(tmp_path, capsy
     [
         (["--speeds-mm-s", "-1"], "--speeds-mm-s"),
         (["--bandwidth-hz", "1e6"], "--bandwidth-hz"),
-        (["--observer", "eso"], "--observer"),
+        (["--observer", "bogus"], "--observer"),
+        (["--compensator", "pid"], "--compensator"),
     ],
 )
 def test_analyze_refuses_bad_input_in_one_line(tmp_path, capsys, argv, needle):
@@ -397,3 +568,23 @@ def test_loop_analysis_is_a_study_of_reproduce_with_its_section(tmp_path, stage)
     assert section.title == "Loop analysis" and len(section.figures) == 4
     assert "pid+kf-adaptive @ 0.4 mm/s" in section.body
     assert (tmp_path / "analysis.json").is_file()
+
+
+def test_analyze_takes_any_compensator_kind(tmp_path, capsys):
+    """``--compensator dob``: the loops ``pid`` and ``pid+dob`` in analysis.json, the DOB's
+    margins those of analyze_loop on the default stage (the CLI adds nothing)."""
+    import json
+
+    from nanostage.cli import main
+
+    out = tmp_path / "dob"
+    assert main(["analyze", "--compensator", "dob", "--out", str(out)]) == 0
+    data = json.loads((out / "analysis.json").read_text())
+    assert list(data["loops"]) == ["pid", "pid+dob"]
+    stage = Stage.default()
+    pid = PID.for_stage(stage, 80.0)
+    expected = analyze_loop(stage, pid, DisturbanceObserver.for_stage(stage))
+    got = data["loops"]["pid+dob"]
+    assert got["phase_margin_deg"] == pytest.approx(expected.phase_margin_deg, rel=1e-9)
+    assert got["disk_margin"] == pytest.approx(expected.disk_margin, rel=1e-9)
+    assert "pid+dob" in capsys.readouterr().out

@@ -9,7 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from nanostage import Stage
+from nanostage import PID, Stage
+from nanostage.analysis import analyze_loop
 from nanostage.cli import main
 from nanostage.compensators import (
     CovarianceMatchingR,
@@ -50,6 +51,20 @@ def test_study_on_a_tiny_grid(tmp_path):
     base = float(rows[0]["nrmse_percent"])
     assert all(float(r["nrmse_percent"]) < base for r in rows[1:])
     assert len(section.figures) == 2 and all(f.path.is_file() for f in section.figures)
+    # margins.csv: one row per analysed loop, from nanostage.analysis on the nominal stage
+    # (analyze_loop of the same PID and compensator gives the same numbers)
+    margins = list(csv.DictReader((tmp_path / "margins.csv").open()))
+    assert [m["loop"] for m in margins] == ["pid", "pid+kf", "pid+eso", "pid+feedforward"]
+    assert [m["compensator"] for m in margins] == list(kinds)
+    stage = Stage.default()
+    pid = PID.for_stage(stage, 80.0)
+    eso = analyze_loop(stage, pid, build_compensator("eso", stage))
+    assert float(margins[2]["phase_margin_deg"]) == pytest.approx(eso.phase_margin_deg, rel=1e-5)
+    assert float(margins[2]["disk_margin"]) == pytest.approx(eso.disk_margin, rel=1e-5)
+    # the feedforward acts from the reference: the PID's loop
+    for key in ("crossover_hz", "phase_margin_deg", "disk_margin", "peak_sensitivity"):
+        assert margins[3][key] == margins[0][key]
+    assert "Loop margins on the nominal stage" in section.body
 
 
 def test_cli_compare_writes_whole_folder_and_refuses_bad_lists(tmp_path, capsys):

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .. import _validate as check
-from ..compensators import VelocityScaledR
+from .controllers import frozen_at_speed
 from .loop import analyze_loop
 from .result import METRICS, LoopAnalysis
 
@@ -25,8 +25,10 @@ DEFAULT_SPEEDS = (0.0, 2e-5, 4e-4)
 
 
 def loop_label(compensator: Compensator | None, speed: float | None = None) -> str:
-    """The name of a loop: ``pid``, ``pid+kf``, ``pid+kf-adaptive @ 0.4 mm/s``,
-    ``pid+<kind>`` for another compensator kind.
+    """The name of a loop: ``pid``, ``pid+kf`` (constant R), ``pid+kf-adaptive @ 0.4
+    mm/s`` (velocity-scaled R, kinds ``kalman`` and ``kalman-adaptive``), ``pid+<kind>``
+    for another kind (``pid+dob``, ``pid+kalman-mehra``, ...), with `` @ <speed> mm/s``
+    where its form is frozen at a speed (``pid+kalman-reference @ 0.4 mm/s``).
 
     Parameters
     ----------
@@ -42,11 +44,13 @@ def loop_label(compensator: Compensator | None, speed: float | None = None) -> s
     """
     if compensator is None:
         return "pid"
+    at = f" @ {1e3 * (speed or 0.0):g} mm/s"
+    frozen = frozen_at_speed(compensator)
+    if compensator.kind in ("kalman", "kalman-adaptive") and frozen:
+        return "pid+kf-adaptive" + at
     if compensator.kind == "kalman":
-        if isinstance(getattr(compensator, "r_schedule", None), VelocityScaledR):
-            return f"pid+kf-adaptive @ {1e3 * (speed or 0.0):g} mm/s"
         return "pid+kf"
-    return f"pid+{compensator.kind}"
+    return f"pid+{compensator.kind}" + (at if frozen else "")
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,8 +63,9 @@ class Analysis:
         The nominal stage the loops were built on.
     pid : PID
         The feedback controller.
-    compensator : Compensator or None
-        The compensator of the loops after the first.
+    compensator : Compensator, tuple of Compensator or None
+        The compensator of the loops after the first (a tuple when several were
+        analysed, in their order).
     loops : tuple of LoopAnalysis
         ``pid`` first, then the compensated loop(s).
     friction_stiffness : float
@@ -106,7 +111,9 @@ class Analysis:
                 "kd": pid.kd,
                 "derivative_cutoff_hz": pid.derivative_cutoff_hz,
             },
-            "observer": None if comp is None else comp.kind,
+            "observer": None
+            if comp is None
+            else ([c.kind for c in comp] if isinstance(comp, tuple) else comp.kind),
             "plant_model": {
                 "mode": None if self.stage.mode is None else self.stage.mode.to_dict(),
                 "measurement_delay_samples": self.stage.measurement_delay,
@@ -120,13 +127,14 @@ class Analysis:
 def analyze(
     stage: Stage,
     pid: PID,
-    compensator: Compensator | None = None,
+    compensator: Compensator | Sequence[Compensator] | None = None,
     *,
     speeds: Sequence[float] | None = None,
     frequency_hz: np.ndarray | None = None,
     friction_stiffness: float = 0.0,
 ) -> Analysis:
-    """The PID alone and with ``compensator`` on the nominal ``stage``, analysed.
+    """The PID alone and with ``compensator`` (or each of several) on the nominal
+    ``stage``, analysed.
 
     Parameters
     ----------
@@ -134,12 +142,13 @@ def analyze(
         The nominal stage (never the simulated plant).
     pid : PID
         The feedback controller.
-    compensator : Compensator, optional
+    compensator : Compensator or sequence of Compensator, optional
         Its linear form must be registered
-        (:func:`~nanostage.analysis.compensator_system`).
+        (:func:`~nanostage.analysis.compensator_system`). Several: one loop each (their
+        labels, :func:`loop_label`, must differ).
     speeds : sequence of float, optional
-        Speeds (m/s, >= 0) at which a velocity-scaled R is frozen, one loop each;
-        :data:`DEFAULT_SPEEDS` if omitted. Ignored for a constant R.
+        Speeds (m/s, >= 0) at which a velocity- or reference-scaled R is frozen, one loop
+        each; :data:`DEFAULT_SPEEDS` if omitted. Ignored for a form without a speed.
     frequency_hz : array_like, optional
         The grid (Hz); see :func:`~nanostage.analysis.analyze_loop`.
     friction_stiffness : float
@@ -161,11 +170,16 @@ def analyze(
     """
     kw = {"frequency_hz": frequency_hz, "friction_stiffness": friction_stiffness}
     loops = [analyze_loop(stage, pid, None, label="pid", **kw)]
-    if compensator is not None:
-        frozen = isinstance(getattr(compensator, "r_schedule", None), VelocityScaledR)
+    several = compensator is not None and not hasattr(compensator, "pack")
+    comps = tuple(compensator) if several else (() if compensator is None else (compensator,))
+    for comp in comps:
+        frozen = frozen_at_speed(comp)
         chosen = (DEFAULT_SPEEDS if speeds is None else tuple(speeds)) if frozen else (0.0,)
         for v in chosen:
             v = check.nonnegative("speeds", v, "m/s")
-            label = loop_label(compensator, v)
-            loops.append(analyze_loop(stage, pid, compensator, label=label, speed=v, **kw))
-    return Analysis(stage, pid, compensator, tuple(loops), float(friction_stiffness))
+            label = loop_label(comp, v)
+            if any(loop.label == label for loop in loops):
+                raise ValueError(f"compensator loops must be named apart, got {label!r} twice")
+            loops.append(analyze_loop(stage, pid, comp, label=label, speed=v, **kw))
+    kept = comps if several else compensator
+    return Analysis(stage, pid, kept, tuple(loops), float(friction_stiffness))

@@ -51,11 +51,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     pid = PID.for_stage(stage, args.bandwidth_hz)
     observer = None
     if args.observer != "none":
+        from ..analysis import linear_kinds
+        from ..studies.controllers import build_compensator
         from ._reproduce import load_configs
 
         constant, adaptive = load_configs(args.observer_config)
-        cfg = adaptive if args.observer == "kalman-adaptive" else constant
-        observer = cfg.build(stage.mass, stage.force_constant, stage.control_period)
+        kinds = linear_kinds() if args.observer == "all" else (args.observer,)
+        observer = [build_compensator(k, stage, config=constant, adaptive=adaptive) for k in kinds]
     stiffness = presliding_stiffness(model.friction) if args.friction == "presliding" else 0.0
     speeds = tuple(1e-3 * v for v in args.speeds_mm_s)
     result = analyze(model, pid, observer, speeds=speeds, friction_stiffness=stiffness)
@@ -122,9 +124,13 @@ def add_parser(sub) -> None:
         help=f"PID crossover for PID.for_stage (Hz, default {DEFAULT_BANDWIDTH_HZ:g}), within "
         "the --stage's reachable range (PID.max_bandwidth_hz)",
     )
+    from ..analysis import linear_kinds
+
     cmd.add_argument(
         "--observer",
-        choices=["none", "kalman", "kalman-adaptive"],
+        "--compensator",
+        dest="observer",
+        choices=["none", *linear_kinds(), "all"],
         default="kalman",
         help="compensator of the second loop (default: kalman, constant R); "
         "kalman-adaptive: one loop per --speeds-mm-s with R frozen there",

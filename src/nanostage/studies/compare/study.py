@@ -15,6 +15,7 @@ from ...report.html import Figure, Section, escape, params, table
 from .._study import Setup
 from ..controllers import compensator_kinds
 from .figures import error_figure, nrmse_figure
+from .margins import MARGIN_COLUMNS, loop_margins, margins_csv
 from .runs import TRAJECTORIES, CompareOutcome, cases, run_case
 
 COLUMNS = (
@@ -97,7 +98,8 @@ class CompareStudy:
         outcomes = parallel_map(
             run_case, todo, executor=setup.executor, workers=setup.workers, progress=tick
         )
-        return CompareResult(outcomes, setup)
+        margins = loop_margins(self.compensators, setup.stage, setup.bandwidth_hz)
+        return CompareResult(outcomes, setup, margins)
 
 
 @dataclass
@@ -110,10 +112,14 @@ class CompareResult:
         One per case.
     setup : Setup
         What they ran with.
+    margins : list of dict
+        Loop margins of each compensator on the nominal stage
+        (:func:`~nanostage.studies.compare.margins.loop_margins`), one row per loop.
     """
 
     outcomes: list[CompareOutcome]
     setup: Setup
+    margins: list[dict[str, Any]] = field(default_factory=list)
 
     def rows(self) -> list[dict[str, Any]]:
         """The compare.csv rows."""
@@ -140,12 +146,19 @@ class CompareResult:
         return {k: (math.exp(sum(v) / len(v)) if v else math.nan) for k, v in out.items()}
 
     def summary(self) -> dict[str, Any]:
-        """Entries of summary.json: the rows and the geometric means."""
+        """Entries of summary.json: the rows, the geometric means and the loop margins."""
         geo = {k: (None if v != v else v) for k, v in self.geo_mean().items()}
-        return {"compare": {"rows": self.rows(), "geo_mean_nrmse_percent": geo}}
+        return {
+            "compare": {
+                "rows": self.rows(),
+                "geo_mean_nrmse_percent": geo,
+                "loop_margins": self.margins,
+            }
+        }
 
     def save(self, out: Path) -> Section:
-        """Write compare.csv and the two figures into ``out``; the report section.
+        """Write compare.csv, margins.csv and the two figures into ``out``; the report
+        section.
 
         Parameters
         ----------
@@ -155,9 +168,10 @@ class CompareResult:
         Returns
         -------
         Section
-            Table of every run, the geometric means, the figures.
+            Table of every run, the geometric means, the loop margins, the figures.
         """
         atomic_write_text(out / "compare.csv", self.csv_text())
+        atomic_write_text(out / "margins.csv", margins_csv(self.margins))
         figs = (
             Figure(
                 "compare-nrmse",
@@ -208,8 +222,30 @@ class CompareResult:
                 setting,
                 "<h3>Geometric-mean NRMSE over the runs (stable runs)</h3>",
                 table("compare-geo", ["compensator", "NRMSE (%)"], geo_rows),
+                "<h3>Loop margins on the nominal stage</h3>",
+                "<p>The sampled loop of each compensator's linear form with the PID "
+                "(nanostage.analysis, docs/analysis.md): the Kalman kinds at their "
+                "stationary gain (velocity- and reference-scaled R frozen at each speed, "
+                "the innovation-adaptive laws at their prior R), DOB and ESO as they are, "
+                "the model feedforward outside the loop (the PID's loop). margins.csv "
+                "holds the same rows.</p>",
+                table("compare-margins", list(MARGIN_COLUMNS), self._margin_rows()),
                 "<h3>Every run</h3>",
                 table("compare-runs", list(COLUMNS), rows),
             ]
         )
         return Section("Friction compensators compared", body, figs)
+
+    def _margin_rows(self) -> list[list[tuple[str, str]]]:
+        """The margins table's cells."""
+        rows = []
+        for r in self.margins:
+            cells = [(escape(str(r["compensator"])), ""), (escape(str(r["loop"])), "")]
+            for key in MARGIN_COLUMNS[2:]:
+                v = r[key]
+                if isinstance(v, bool):
+                    cells.append((escape("yes" if v else "NO"), ""))
+                else:
+                    cells.append((escape("-" if v is None else f"{v:.4g}"), "num"))
+            rows.append(cells)
+        return rows
