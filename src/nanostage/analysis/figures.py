@@ -30,6 +30,16 @@ class LoopView(Protocol):
     stable: bool
 
 
+def _color(i: int, n: int):
+    """Colour of the ``i``-th of ``n`` loops: matplotlib's default cycle, ``tab20`` when
+    there are more loops than it has colours (``nanostage analyze --compensator all``)."""
+    if n <= 10:
+        return f"C{i}"
+    import matplotlib
+
+    return matplotlib.colormaps["tab20"](i % 20)
+
+
 def _db(h: np.ndarray) -> np.ndarray:
     return 20 * np.log10(np.abs(h))
 
@@ -54,7 +64,7 @@ def plot_bode(loops: Sequence[LoopView]):
     fig, axes = new_figure((7.5, 6.0), 2, 1, sharex=True)
     mag, phase = axes[0, 0], axes[1, 0]
     for i, loop in enumerate(loops):
-        color = f"C{i}"
+        color = _color(i, len(loops))
         mag.semilogx(loop.frequency_hz, _db(loop.loop_gain), color=color, label=_name(loop))
         unwrapped = np.degrees(np.unwrap(np.angle(loop.loop_gain)))
         # the branch where the low-frequency phase is in [-360, 0): a PID on a mass line
@@ -92,8 +102,16 @@ def plot_sensitivities(loops: Sequence[LoopView]):
     ax = axes[0, 0]
     for i, loop in enumerate(loops):
         f = loop.frequency_hz
-        ax.semilogx(f, _db(loop.sensitivity), color=f"C{i}", label=f"|S| {_name(loop)}")
-        ax.semilogx(f, _db(loop.complementary), color=f"C{i}", ls="--", label=f"|T| {loop.label}")
+        ax.semilogx(
+            f, _db(loop.sensitivity), color=_color(i, len(loops)), label=f"|S| {_name(loop)}"
+        )
+        ax.semilogx(
+            f,
+            _db(loop.complementary),
+            color=_color(i, len(loops)),
+            ls="--",
+            label=f"|T| {loop.label}",
+        )
     ax.axhline(20 * np.log10(2.0), color="C3", lw=0.8, ls=":", label="6 dB (|S| = 2)")
     ax.set_ylim(-60, 20)
     ax.set_xlabel("frequency (Hz)")
@@ -128,8 +146,8 @@ def plot_nyquist(loops: Sequence[LoopView], radius: float = 3.0):
     ax.plot(-1 + 0.5 * np.cos(phi), 0.5 * np.sin(phi), color="C3", lw=0.8, ls=":", label="|S| = 2")
     for i, loop in enumerate(loops):
         L = loop.loop_gain
-        ax.plot(L.real, L.imag, color=f"C{i}", label=_name(loop))
-        ax.plot(L.real, -L.imag, color=f"C{i}", ls="--", lw=0.8)
+        ax.plot(L.real, L.imag, color=_color(i, len(loops)), label=_name(loop))
+        ax.plot(L.real, -L.imag, color=_color(i, len(loops)), ls="--", lw=0.8)
     ax.plot([-1], [0], "k+", ms=10)
     ax.set_xlim(-radius, radius)
     ax.set_ylim(-radius, radius)
@@ -160,7 +178,10 @@ def plot_process_sensitivity(loops: Sequence[LoopView]):
     ax = axes[0, 0]
     for i, loop in enumerate(loops):
         ax.loglog(
-            loop.frequency_hz, np.abs(loop.process_sensitivity), color=f"C{i}", label=_name(loop)
+            loop.frequency_hz,
+            np.abs(loop.process_sensitivity),
+            color=_color(i, len(loops)),
+            label=_name(loop),
         )
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("|PS| (m/N)")
