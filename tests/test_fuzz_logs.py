@@ -282,7 +282,10 @@ def _check(argv: list[str], out_dir: Path) -> None:
     assert not caught, context
     leftovers = list(out_dir.parent.glob(f".{out_dir.name}.staging.*"))
     assert not leftovers, context
-    lines = stderr.splitlines()
+    # progress lines ("identify: LuGre fit") name the command; messages name the program
+    progress = [x for x in stderr.splitlines() if not x.startswith("nanostage: ")]
+    assert all(x.startswith(f"{argv[0]}: ") for x in progress), context
+    lines = [x for x in stderr.splitlines() if x.startswith("nanostage: ")]
     if rc == 2:
         assert len(lines) == 1 and lines[0].startswith("nanostage: error: "), context
         assert stderr.endswith("\n"), context

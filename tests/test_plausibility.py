@@ -37,14 +37,20 @@ def emps_path(data_dir):
 EMPS = ["--position-column", "qm", "--force-column", "vir"]
 
 
+def _messages(err: str) -> str:
+    """The program's messages in ``err``, without the command's progress lines."""
+    return "".join(x for x in err.splitlines(keepends=True) if x.startswith("nanostage: "))
+
+
 def test_emps_identify_without_the_drive_gain_warns_in_one_line(emps_path, tmp_path):
     rc, err = run(["identify", str(emps_path), *EMPS, "--out", str(tmp_path / "a")])
+    err = _messages(err)  # without identify's progress lines
     assert rc == 0 and err.count("\n") == 1, err
     assert err.startswith("nanostage: warning: DATA_EMPS.mat: the force column 'vir'")
     assert "--force-scale" in err and "gtau = 35.15" in err
     rc, err = run(["identify", str(emps_path), *EMPS, "--force-scale", "gtau",
                    "--out", str(tmp_path / "b")])  # fmt: skip
-    assert rc == 0 and err == ""
+    assert rc == 0 and _messages(err) == ""
 
 
 def test_emps_estimate_with_the_published_mass_but_no_gain_warns(emps_path, tmp_path):
