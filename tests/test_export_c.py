@@ -28,7 +28,8 @@ import pytest
 
 from nanostage import PID, KalmanFrictionObserver, Stage, simulate, sine
 from nanostage.cli import main
-from nanostage.compensators import ObserverConfig
+from nanostage.compensators import ObserverConfig, registered
+from nanostage.compensators._kernels import kalman as kk
 from nanostage.compensators import _kernels as ck
 from nanostage.control import _kernels as pk
 from nanostage.export import generate_c, supported_compensators
@@ -42,9 +43,9 @@ CFLAGS = ["-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 #: 16 s of the headline run (0.5 Hz / 2000 nm sine, default stage): 100,001 periods
 DURATION_S = 16.0
 
-# driver: reads x0 then (reference, position) pairs as float64, writes per step
-# (u after the DAC, u_cmd before it, F_hat, innovation); with -DDUMP_KALMAN first the
-# observer's initial scaled x and P
+# driver: reads x0 then (reference, its velocity and acceleration, position) rows as
+# float64, writes per step (u after the DAC, u_cmd before it, F_hat, innovation, NIS);
+# with -DDUMP_KALMAN first the observer's initial scaled x and P
 DRIVER = r"""
 #include <stdio.h>
 #include "nanostage_controller.h"
@@ -52,7 +53,7 @@ DRIVER = r"""
 int main(int argc, char **argv)
 {
     ns_controller c;
-    double x0, in[2], out[4];
+    double x0, in[4], out[5];
     FILE *fi, *fo;
     if (argc != 3) {
         return 2;
@@ -76,12 +77,13 @@ int main(int argc, char **argv)
         }
     }
 #endif
-    while (fread(in, sizeof in[0], 2, fi) == 2) {
-        out[0] = ns_controller_step(&c, in[0], in[1]);
+    while (fread(in, sizeof in[0], 4, fi) == 4) {
+        out[0] = ns_controller_step_ref(&c, in[0], in[1], in[2], in[3]);
         out[1] = (double)c.u_cmd;
         out[2] = (double)c.f_hat;
         out[3] = (double)c.innovation;
-        fwrite(out, sizeof out[0], 4, fo);
+        out[4] = (double)c.nis;
+        fwrite(out, sizeof out[0], 5, fo);
     }
     fclose(fi);
     fclose(fo);
@@ -106,30 +108,44 @@ def _compile(folder: Path, files: dict[str, str], *, kalman: bool) -> Path:
     return exe
 
 
-def _run_c(exe: Path, x0: float, ref: np.ndarray, y: np.ndarray, kalman: bool):
+def _run_c(exe: Path, x0: float, ref: np.ndarray, y: np.ndarray, kalman: bool, va=None):
+    """The compiled controller on the samples; ``va``: the reference's (velocity,
+    acceleration) rows (zeros if None)."""
     src = exe.parent / "in.bin"
     dst = exe.parent / "out.bin"
-    np.concatenate(([x0], np.column_stack((ref, y)).ravel())).tofile(src)
+    va = np.zeros((ref.size, 2)) if va is None else va
+    np.concatenate(([x0], np.column_stack((ref, va, y)).ravel())).tofile(src)
     subprocess.run([str(exe), str(src), str(dst)], check=True)
     out = np.fromfile(dst)
     head = 20 if kalman else 0
-    return out[:head], out[head:].reshape(-1, 4)
+    return out[:head], out[head:].reshape(-1, 5)
 
 
-def _replay(stage: Stage, pid: PID, comp, ref: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The loop's controller kernels on the trace: rows (u, u_cmd, F_hat, innovation)."""
+def _derivatives(stage: Stage, trajectory, comp, n: int) -> np.ndarray:
+    """What the loop hands the compensator (sim/_runner.py ``Run.derivatives``): the
+    trajectory's exact velocity and acceleration at the control instants ``k / rate`` for
+    a compensator with ``uses_reference``, zeros otherwise."""
+    if comp is None or not comp.uses_reference:
+        return np.zeros((n, 2))
+    _, v, a, _ = trajectory.at(np.arange(n) / stage.control_rate)
+    return np.column_stack((v, a))
+
+
+def _replay(stage: Stage, pid: PID, comp, ref: np.ndarray, y: np.ndarray, va):
+    """The loop's controller kernels on the trace: rows (u, u_cmd, F_hat, innovation,
+    NIS), and the compensator's state at the end."""
     code, cp, cs = (ck.NONE, np.zeros(0), np.zeros(0)) if comp is None else comp.pack(ref[0])
     pp, ps = pid.pack(stage.control_period), np.zeros(pk.N_STATES)
     lsb, i_max, u_max = stage.current_lsb, stage.current_limit, pid.output_limit
     cout = np.zeros(ck.N_OUT)
-    out = np.empty((ref.size, 4))
+    out = np.empty((ref.size, 5))
     u = 0.0
     for k in range(ref.size):
-        u_ff = ck.step(code, cp, cs, u, y[k], cout)
+        u_ff = ck.step(code, cp, cs, u, y[k], va[k, 0], va[k, 1], cout)
         u_cmd = pk.pid_step(pp, ps, ref[k] - y[k], u_ff, u_max)
         u = min(max(_loop.quantize(u_cmd, lsb), -i_max), i_max)
-        out[k] = (u, u_cmd, cout[ck.OUT_FHAT], cout[ck.OUT_INNOV])
-    return out
+        out[k] = (u, u_cmd, cout[ck.OUT_FHAT], cout[ck.OUT_INNOV], cout[ck.OUT_NIS])
+    return out, cs
 
 
 def _relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -151,6 +167,11 @@ COMPENSATORS = {
     "none": lambda s: None,
     "kalman-constant-R": lambda s: KalmanFrictionObserver.paper(s),
     "kalman-velocity-scaled-R": lambda s: KalmanFrictionObserver.paper(s, adaptive=True),
+    # the registry's default designs of the other exported kinds
+    **{
+        kind: registered()[kind].for_stage
+        for kind in ("kalman-reference", "kalman-mehra", "kalman-sage-husa", "dob", "eso")
+    },
 }
 
 
@@ -161,9 +182,13 @@ COMPENSATORS = {
 def test_float64_export_is_the_loop_controller(name, nonlinear, headline, tmp_path):
     """Every compensator and R law the export supports, >= 100,000 periods of a noisy
     closed-loop trace (sim/_loop.py, the reference): the C command after the DAC within
-    1e-12 relative of the trace's (here: equal), the pre-DAC command, F_hat and the
-    innovation equal to the loop kernels' replay, the initial observer state equal to
-    ``KalmanFrictionObserver.pack(x0)``. ``nonlinear``: the PID's error-dependent gain
+    1e-12 relative of the trace's (here: equal), the pre-DAC command, F_hat, the
+    innovation and its NIS equal to the loop kernels' replay (and to the trace), the
+    initial observer state equal to ``KalmanFrictionObserver.pack(x0)``. The
+    reference-scaled law gets the trajectory's exact velocity, as the loop does
+    (sim/_runner.py). The laws are exercised on this run: the reference speed doubles R
+    at the peaks; Mehra's window (2000 innovations) fills and its estimate leaves the
+    prior R; Sage-Husa's estimate leaves it too. ``nonlinear``: the PID's error-dependent gain
     ``g(e) = 1 + alpha (1 - sech(e / e0))`` (Su, Sun & Duan 2005) with ``e0`` of a few nm,
     so that g(e) varies over the run."""
     stage, pid, ref = headline
@@ -176,11 +201,12 @@ def test_float64_export_is_the_loop_controller(name, nonlinear, headline, tmp_pa
     if nonlinear:  # g(e) left 1: 5 % of the periods above 1.1 (measured: up to 1.99)
         g = 2.0 - 1.0 / np.cosh((r - y) / pid.nonlinear_width)
         assert np.mean(g > 1.1) > 0.01
-    kalman = comp is not None
+    kalman = isinstance(comp, KalmanFrictionObserver)
     exe = _compile(tmp_path, generate_c(stage, pid, comp), kalman=kalman)
     x0 = float(r[0])
-    head, c_out = _run_c(exe, x0, r, y, kalman)
-    py = _replay(stage, pid, comp, r, y)
+    va = _derivatives(stage, ref, comp, r.size)
+    head, c_out = _run_c(exe, x0, r, y, kalman, va)
+    py, s_end = _replay(stage, pid, comp, r, y, va)
     # the replay is the loop's controller: the trace's commands, exactly
     np.testing.assert_array_equal(py[:, 0], u_trace)
     # the issue's bound, then what holds: the same numbers
@@ -189,9 +215,20 @@ def test_float64_export_is_the_loop_controller(name, nonlinear, headline, tmp_pa
     np.testing.assert_array_equal(c_out[:, 1], py[:, 1])
     np.testing.assert_array_equal(c_out[:, 2], run.friction_estimate)
     np.testing.assert_array_equal(c_out[:, 3], run.innovation)
+    np.testing.assert_array_equal(c_out[:, 4], run.nis)
+    np.testing.assert_array_equal(c_out[:, 2:], py[:, 2:])
     # not a trivial trace: the command crossed hundreds of DAC levels (the +-26 mA of
     # this run are 850 levels of 61 µA)
     assert np.unique(u_trace).size > 500
+    law = comp.r_schedule if kalman else None
+    r_base = comp.pack(x0)[1][kk.P_R + kk.R_BASE] if kalman else None
+    if name == "kalman-reference":  # ReferenceScaledR.factor (schedules.py) at the peak
+        assert law.factor(np.max(np.abs(va[:, 0]))) > 1.05
+    if name in ("kalman-mehra", "kalman-sage-husa"):  # R_k of the last step, not the prior
+        r_last = s_end[kk.S_R + kk.RS_R]
+        assert r_last > 0.0 and abs(r_last / r_base - 1.0) > 0.05
+    if comp is not None and not kalman:  # the linear observers estimate friction here
+        assert np.max(np.abs(run.friction_estimate)) > 0.05
     if kalman:
         _, _, s0 = comp.pack(x0)
         np.testing.assert_array_equal(head, s0[:20])
@@ -224,7 +261,7 @@ def test_float32_export_error_on_the_headline_run(headline, tmp_path):
     assert np.all(np.isfinite(c32))
     lsb = stage.current_lsb
     du = np.abs(c32[:, 0] - run.current) / lsb
-    dcmd = np.abs(c32[:, 1] - _replay(stage, pid, comp, r, y)[:, 1])
+    dcmd = np.abs(c32[:, 1] - _replay(stage, pid, comp, r, y, np.zeros((r.size, 2)))[0][:, 1])
     dF = np.abs(c32[:, 2] - run.friction_estimate)
     print(
         f"\nfloat32 export, {r.size} periods: command max {du.max():.3g} LSB "
@@ -284,21 +321,29 @@ def test_generated_c_is_free_standing(headline, tmp_path):
             "ns_controller_init",
             "ns_controller_init_at",
             "ns_controller_step",
+            "ns_controller_step_ref",
         }
         assert not {k for k, t in defined.items() if t in "BbDdCc"}
 
 
 def test_unsupported_compensator_is_refused(headline):
-    """A compensator kind without an emitter: a ValueError naming it and the kinds."""
+    """A compensator kind without an emitter: a ValueError naming it, why for the
+    feedforward kinds, and the supported kinds; every registered kind is exported but the
+    feedforward ones (docs/export.md)."""
     stage, pid, _ = headline
 
     class Other:
-        kind = "dob"
+        kind = "other"
         period = stage.control_period
 
-    with pytest.raises(ValueError, match=r"'dob'.*supported: none, kalman"):
+    with pytest.raises(ValueError, match=r"'other'.*no C export; supported: none, kalman"):
         generate_c(stage, pid, Other())
-    assert supported_compensators() == ("none", "kalman")
+    for kind in ("feedforward", "feedforward+kalman"):
+        comp = registered()[kind].for_stage(stage)
+        with pytest.raises(ValueError, match=r"no C export \(it advances the nominal friction"):
+            generate_c(stage, pid, comp)
+    kinds = set(registered()) - {"feedforward", "feedforward+kalman"}
+    assert set(supported_compensators()) == {"none", *kinds}
     with pytest.raises(ValueError, match="precision must be one of float64, float32"):
         generate_c(stage, pid, None, precision="float16")
 
@@ -318,13 +363,23 @@ def test_cli_export_c(tmp_path, capsys):
     assert (out / "nanostage_controller.c").read_text() == expected["nanostage_controller.c"]
     capsys.readouterr()
     bad = tmp_path / "bad"
-    assert main(["export-c", "--compensator", "dob", "--out", str(bad)]) == 2
+    assert main(["export-c", "--compensator", "feedforward", "--out", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("nanostage: error: --compensator") and "dob" in err
+    assert err.startswith("nanostage: error: --compensator") and "feedforward" in err
     assert "kalman-adaptive" in err and "\n" not in err
     assert main(["export-c", "--precision", "float16", "--out", str(bad)]) == 2
     assert main(["export-c", "--bandwidth-hz", "1e6", "--out", str(bad)]) == 2
     assert not bad.exists()
+    # the other kinds: their registry design (Compensator.for_stage), each choice once
+    for kind in ("kalman-reference", "kalman-mehra", "dob", "eso"):
+        out = tmp_path / kind
+        assert main(["export-c", "--compensator", kind, "--out", str(out)]) == 0
+        expected = generate_c(stage, PID.for_stage(stage), registered()[kind].for_stage(stage))
+        assert (out / "nanostage_controller.c").read_text() == expected["nanostage_controller.c"]
+    capsys.readouterr()
+    main(["export-c", "--compensator", "nope", "--out", str(bad)])
+    listed = capsys.readouterr().err.split("supported: ")[1].strip().split(", ")
+    assert len(listed) == len(set(listed)) and "eso" in listed
 
 
 @needs_cc
@@ -354,3 +409,21 @@ def test_example_harness(tmp_path):
     lines = done.stdout.split()
     assert lines[0] == "command_A"
     np.testing.assert_array_equal(np.array(lines[1:], dtype=float), run.current)
+
+
+def test_reference_kind_has_no_two_argument_step(headline):
+    """A compensator that reads the reference velocity (``uses_reference``: the
+    reference-scaled R law) exports ``ns_controller_step_ref`` only: a caller of the
+    two-argument step, which passes velocity 0, fails to compile instead of running a
+    different law. The others keep ``ns_controller_step`` as the step with 0 and 0."""
+    stage, pid, _ = headline
+    ref_kind = registered()["kalman-reference"].for_stage(stage)
+    assert ref_kind.uses_reference
+    files = generate_c(stage, pid, ref_kind)
+    for text in files.values():
+        assert "ns_controller_step_ref(" in text and "ns_controller_step(" not in text
+    files = generate_c(stage, pid, registered()["eso"].for_stage(stage))
+    assert (
+        "return ns_controller_step_ref(c, reference_m, 0.0, 0.0, position_m);"
+        in (files["nanostage_controller.c"])
+    )

@@ -16,7 +16,7 @@ def _choices() -> list[str]:
     from ..export import supported_compensators
 
     names = list(supported_compensators())
-    return names + ([ADAPTIVE] if "kalman" in names else [])
+    return names + ([ADAPTIVE] if "kalman" in names and ADAPTIVE not in names else [])
 
 
 def _compensator(args: argparse.Namespace, stage):

@@ -10,9 +10,12 @@ class CompensatorC:
     """The C pieces of one compensator, spliced into the controller's two files.
 
     The generated step calls the compensator first: its statements (``step``) read
-    ``c->u_prev`` (the command after the DAC applied over the period that just ended, A)
-    and ``y`` (the position sample, m, as ``ns_real``), and assign ``u_ff`` (the
-    feedforward current ``F_hat / k_A``, A), ``c->f_hat`` (N) and ``c->innovation`` (m).
+    ``c->u_prev`` (the command after the DAC applied over the period that just ended, A),
+    ``y`` (the position sample, m), ``v_r`` and ``a_r`` (the reference velocity, m/s, and
+    acceleration, m/s^2, at this control instant; 0 through ``ns_controller_step``), all
+    ``ns_real``, and assign ``u_ff`` (the feedforward current ``F_hat / k_A``, A),
+    ``c->f_hat`` (N), ``c->innovation`` (m) and ``c->nis`` (the normalised innovation
+    squared, 0 without an innovation covariance): the loop kernel's ``OUT_*`` columns.
 
     Parameters
     ----------
@@ -30,7 +33,10 @@ class CompensatorC:
         Statements of ``ns_controller_init_at(ns_controller *c, double x0)`` that set the
         parameters and the state at rest at ``x0`` (m).
     step : str
-        Statements of ``ns_controller_step`` (see above).
+        Statements of ``ns_controller_step_ref`` (see above).
+    uses_reference : bool
+        The step reads ``v_r`` (``Compensator.uses_reference``): the export then has no
+        ``ns_controller_step``, whose zero reference velocity would silently be wrong.
     """
 
     title: str
@@ -40,3 +46,4 @@ class CompensatorC:
     functions: str
     init: str
     step: str
+    uses_reference: bool = False

@@ -31,10 +31,10 @@ _HEADER = """\
 
    C99, no dynamic memory, no global or static variables: all parameters and state live
    in the ns_controller the caller owns (one per axis). Call ns_controller_init (or
-   ns_controller_init_at when the axis does not start at 0 m) once at rest, then
-   ns_controller_step once per control period with the reference and the latest position
-   sample; apply the returned current until the next period. The source needs <math.h>
-   only (link with -lm). */
+   ns_controller_init_at when the axis does not start at 0 m) once at rest, then once per
+   control period ns_controller_step_ref with the reference position, velocity and
+   acceleration and the latest position sample{step_note}; apply the returned
+   current until the next period. The source needs <math.h> only (link with -lm). */
 #ifndef NANOSTAGE_CONTROLLER_H
 #define NANOSTAGE_CONTROLLER_H
 
@@ -73,6 +73,7 @@ struct ns_controller {{
     ns_real u_cmd;      /* last command before the DAC (A) */
     ns_real f_hat;      /* last friction estimate (N) */
     ns_real innovation; /* last innovation (m) */
+    ns_real nis;        /* last normalised innovation squared (0 without a covariance) */
 }};
 
 /* Parameters and the state at rest at 0 m. */
@@ -81,10 +82,12 @@ void ns_controller_init(ns_controller *c);
 /* Parameters and the state at rest at x0 (m), the first reference sample. */
 void ns_controller_init_at(ns_controller *c, double x0);
 
-/* Once per control period: the reference and the latest sensor sample (m); returns the
-   command in A after the stage's DAC (clipped and quantised). */
-double ns_controller_step(ns_controller *c, double reference_m, double position_m);
-
+/* Once per control period: the reference position (m), velocity (m/s) and acceleration
+   (m/s^2) at this control instant and the latest sensor sample (m); returns the command
+   in A after the stage's DAC (clipped and quantised). {ref_use} */
+double ns_controller_step_ref(ns_controller *c, double reference_m, double reference_mps,
+                              double reference_mps2, double position_m);
+{step_decl}
 #endif /* NANOSTAGE_CONTROLLER_H */
 """
 
@@ -153,6 +156,7 @@ void ns_controller_init_at(ns_controller *c, double x0)
     c->u_cmd = NS_R(0.0);
     c->f_hat = NS_R(0.0);
     c->innovation = NS_R(0.0);
+    c->nis = NS_R(0.0);
     (void)x0;
 {comp_init}}}
 
@@ -161,10 +165,15 @@ void ns_controller_init(ns_controller *c)
     ns_controller_init_at(c, 0.0);
 }}
 
-double ns_controller_step(ns_controller *c, double reference_m, double position_m)
+double ns_controller_step_ref(ns_controller *c, double reference_m, double reference_mps,
+                              double reference_mps2, double position_m)
 {{
     const ns_real y = (ns_real)position_m;
+    const ns_real v_r = (ns_real)reference_mps;
+    const ns_real a_r = (ns_real)reference_mps2;
     ns_real u_ff, e, u_cmd, u;
+    (void)v_r;
+    (void)a_r;
     /* the compensator: predict with the command of the last period, update with y */
 {comp_step}    e = (ns_real)reference_m - y;
     u_cmd = ns_pid_step(&c->p.pid, &c->pid, e, u_ff);
@@ -179,6 +188,19 @@ double ns_controller_step(ns_controller *c, double reference_m, double position_
     c->u_prev = u;
     return (double)u;
 }}
+{step_def}"""
+
+_STEP_DECL = """
+/* ns_controller_step_ref with reference velocity and acceleration 0 (this compensator
+   does not read them). */
+double ns_controller_step(ns_controller *c, double reference_m, double position_m);
+"""
+
+_STEP_DEF = """
+double ns_controller_step(ns_controller *c, double reference_m, double position_m)
+{
+    return ns_controller_step_ref(c, reference_m, 0.0, 0.0, position_m);
+}
 """
 
 
@@ -272,6 +294,17 @@ def generate_c(
         comp_types=comp.types,
         param_member=f"    {comp.param_member}\n" if comp.param_member else "",
         state_member=f"    {comp.state_member}\n" if comp.state_member else "",
+        step_note=(
+            " (the compensator reads the reference velocity)"
+            if comp.uses_reference
+            else " (or ns_controller_step without the reference's derivatives)"
+        ),
+        ref_use=(
+            "The compensator reads the velocity: pass the trajectory's own."
+            if comp.uses_reference
+            else "This compensator reads neither derivative."
+        ),
+        step_decl="" if comp.uses_reference else _STEP_DECL,
     )
     source = _SOURCE.format(
         **common,
@@ -282,5 +315,6 @@ def generate_c(
         i_max_lit=lit(stage.current_limit),
         comp_init=comp.init,
         comp_step=comp.step,
+        step_def="" if comp.uses_reference else _STEP_DEF,
     )
     return {HEADER_NAME: header, SOURCE_NAME: source}

@@ -12,6 +12,7 @@ units, 1e17 N^2 in SI) within float32's range too.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -19,27 +20,148 @@ from ..compensators._kernels import kalman as kk
 from ._base import CompensatorC
 from ._precision import Precision
 
-# R laws: (title, members of the parameter struct, their values from the packed law,
-# C expression of R_k from ``v_pred`` and ``p``); one entry per packed law kind
-RLaw = tuple[str, str, Callable[[np.ndarray], list[float]], str]
+_VELOCITY_MEMBERS = (
+    "    ns_real R;          /* base measurement variance R (scaled: m^2 / d[0]^2) */\n"
+    "    ns_real v_ref;      /* speed at which R has doubled (m/s) */\n"
+    "    ns_real exponent;\n"
+    "    ns_real max_factor;\n"
+)
+_ADAPTIVE_MEMBERS = (
+    "    ns_real R;          /* prior measurement variance R (scaled: m^2 / d[0]^2) */\n"
+    "    ns_real max_factor; /* R_k <= max_factor R */\n"
+    "    ns_real floor;      /* R_k >= floor (scaled) */\n"
+)
+_MEHRA_STEP = """\
+    /* R_k = clip(mean over the last N of (nu_j^2 - H P-_j H'), floor, max_factor R), the
+       prior R until the window is full (Mehra 1972), in a ring buffer */
+    val = innov * innov - s->P[0];
+    if (s->count < {n}) {{
+        s->buf[s->count] = val;
+        s->sum += val;
+        s->count += 1;
+    }} else {{
+        s->sum += val - s->buf[s->head];
+        s->buf[s->head] = val;
+        s->head = s->head + 1 < {n} ? s->head + 1 : 0;
+        if (s->head == 0) {{
+            /* once per window the running sum is recomputed: its rounding never drifts */
+            int j;
+            ns_real acc = NS_R(0.0);
+            for (j = 0; j < {n}; ++j) {{
+                acc += s->buf[j];
+            }}
+            s->sum = acc;
+        }}
+    }}
+    if (s->count < {n}) {{
+        Rk = p->R;
+    }} else {{
+        s->r = ns_min(ns_max(s->sum / NS_R({n}.0), p->floor), p->R * p->max_factor);
+        Rk = s->r;
+    }}
+"""
+_SAGE_HUSA_STEP = """\
+    /* Sage-Husa: R_k = clip((1 - d_k) R_k-1 + d_k (nu_k^2 - H P-_k H'), floor,
+       max_factor R), d_k = (1 - b) / (1 - b^(k+1)), R_0 = R */
+    s->k += 1.0;
+    dk = (NS_R(1.0) - p->forgetting) / (NS_R(1.0) - NS_POW(p->forgetting, (ns_real)(s->k + 1.0)));
+    prev = s->k > 1.0 ? s->r : p->R;
+    val = (NS_R(1.0) - dk) * prev + dk * (innov * innov - s->P[0]);
+    s->r = ns_min(ns_max(val, p->floor), p->R * p->max_factor);
+    Rk = s->r;
+"""
+
+
+@dataclass(frozen=True)
+class RLaw:
+    """The C form of one packed R law (``kalman.R_KIND``).
+
+    Parameters
+    ----------
+    name : str
+        Its name in the title and the refusals.
+    members : str
+        Members of the parameter struct.
+    values : callable
+        Their values from the packed law ``r`` (scaled).
+    step : callable
+        The statements computing ``Rk`` from ``v_pred``, ``v_r``, ``innov`` and
+        ``s->P[0]`` (``H P- H'``), given the packed law.
+    state : callable
+        Members of the state struct for the packed law ("" for none), all zero at rest.
+    """
+
+    name: str
+    members: str
+    values: Callable[[np.ndarray], list[float]]
+    step: Callable[[np.ndarray], str]
+    state: Callable[[np.ndarray], str] = lambda r: ""
+
+
+def _window(r: np.ndarray) -> int:
+    return int(r[kk.R_WINDOW])
+
+
 R_LAWS: dict[int, RLaw] = {
-    kk.CONSTANT: (
-        "constant R",
+    kk.CONSTANT: RLaw(
+        "constant",
         "    ns_real R;          /* measurement variance R (scaled: m^2 / d[0]^2) */\n",
         lambda r: [r[kk.R_BASE]],
-        "p->R",
+        lambda r: "    /* R_k = R */\n    Rk = p->R;\n",
     ),
-    kk.VELOCITY_SCALED: (
-        "velocity-scaled R, R_k = R min(1 + (|v_pred| / v_ref)^exponent, max_factor)",
-        "    ns_real R;          /* base measurement variance R (scaled: m^2 / d[0]^2) */\n"
-        "    ns_real v_ref;      /* speed at which R has doubled (m/s) */\n"
-        "    ns_real exponent;\n"
-        "    ns_real max_factor;\n",
+    kk.VELOCITY_SCALED: RLaw(
+        "velocity-scaled",
+        _VELOCITY_MEMBERS,
         lambda r: [r[kk.R_BASE], r[kk.R_VREF], r[kk.R_EXP], r[kk.R_MAX]],
-        "p->R * ns_min(NS_R(1.0) + NS_POW(NS_FABS(v_pred) / p->v_ref, p->exponent), p->max_factor)",
+        lambda r: (
+            "    /* R_k = R min(1 + (|v_pred| / v_ref)^exponent, max_factor) */\n"
+            "    Rk = p->R * ns_min(NS_R(1.0) + NS_POW(NS_FABS(v_pred) / p->v_ref, p->exponent),\n"
+            "                       p->max_factor);\n"
+        ),
+    ),
+    kk.REFERENCE_SCALED: RLaw(
+        "reference-scaled",
+        _VELOCITY_MEMBERS,
+        lambda r: [r[kk.R_BASE], r[kk.R_VREF], r[kk.R_EXP], r[kk.R_MAX]],
+        lambda r: (
+            "    /* R_k = R min(1 + (|v_r| / v_ref)^exponent, max_factor), v_r the reference's */\n"
+            "    Rk = p->R * ns_min(NS_R(1.0) + NS_POW(NS_FABS(v_r) / p->v_ref, p->exponent),\n"
+            "                       p->max_factor);\n"
+        ),
+    ),
+    kk.COVARIANCE_MATCHING: RLaw(
+        "covariance-matching (Mehra)",
+        _ADAPTIVE_MEMBERS,
+        lambda r: [r[kk.R_BASE], r[kk.R_MAX], r[kk.R_FLOOR]],
+        lambda r: _MEHRA_STEP.format(n=_window(r)),
+        lambda r: (
+            "    int count;          /* innovations seen, up to the window N */\n"
+            "    int head;           /* oldest entry of the full ring */\n"
+            "    ns_real sum;        /* running sum of the window */\n"
+            "    ns_real r;          /* last R_k once the window is full (scaled) */\n"
+            f"    ns_real buf[{_window(r)}];   /* the window of nu^2 - H P- H' (scaled) */\n"
+        ),
+    ),
+    kk.SAGE_HUSA: RLaw(
+        "Sage-Husa",
+        _ADAPTIVE_MEMBERS + "    ns_real forgetting; /* forgetting factor b */\n",
+        lambda r: [r[kk.R_BASE], r[kk.R_MAX], r[kk.R_FLOOR], r[kk.R_FORGET]],
+        lambda r: _SAGE_HUSA_STEP,
+        lambda r: (
+            "    double k;           /* steps taken (exact integer in double) */\n"
+            "    ns_real r;          /* R_k of the last step (scaled) */\n"
+        ),
     ),
 }
-R_LAW_NAMES = {kk.CONSTANT: "constant", kk.VELOCITY_SCALED: "velocity-scaled"}
+#: the state each law keeps after the filter's (kalman.S_R onwards), from the packed law
+STATE_SIZE: dict[int, Callable[[np.ndarray], int]] = {
+    kk.CONSTANT: lambda r: 0,
+    kk.VELOCITY_SCALED: lambda r: 0,
+    kk.REFERENCE_SCALED: lambda r: 0,
+    kk.COVARIANCE_MATCHING: lambda r: kk.RS_BUF + _window(r),
+    kk.SAGE_HUSA: lambda r: kk.RS_COUNT + 1,
+}
+R_LAW_NAMES = {kind: law.name for kind, law in R_LAWS.items()}
 
 _TYPES = """\
 /* Kalman friction observer on [x, v, F, dF/dt], scaled: x_s = x / d, d = sqrt(diag(Q)) */
@@ -54,24 +176,27 @@ typedef struct ns_kalman_params {{
 typedef struct ns_kalman_state {{
     ns_real x[4];       /* scaled estimate */
     ns_real P[16];      /* scaled covariance, row-major, kept exactly symmetric */
-}} ns_kalman_state;
+{state}}} ns_kalman_state;
 """
 
 _FUNCTIONS = """\
 /* One predict(u) + update(y) of the scaled filter (the compiled loop's kalman_step),
    unrolled: each sum is the kernel's loop written out, term by term in its order (C
-   adds left to right), so the numbers are the kernel's. Writes F_hat (N) and the
-   innovation (m), returns the feedforward F_hat / k_A (A). */
+   adds left to right), so the numbers are the kernel's. v_r: the reference velocity
+   (m/s). Writes F_hat (N), the innovation (m) and its NIS nu^2 / S, returns the
+   feedforward F_hat / k_A (A). */
 static ns_real ns_kalman_step(const ns_kalman_params *restrict p, ns_kalman_state *restrict s,
-                              ns_real u, ns_real y, ns_real *restrict f_hat,
-                              ns_real *restrict innovation)
+                              ns_real u, ns_real y, ns_real v_r, ns_real *restrict f_hat,
+                              ns_real *restrict innovation, ns_real *restrict nis)
 {{
     ns_real tmp[16];
     ns_real k[4];
-    ns_real Rk, innov, S, v_pred;
+    ns_real Rk, innov, S, v_pred{locals};
     const ns_real z = y / p->d[0];
+    (void)v_r;
 {body}    *f_hat = s->x[2] * p->d[2];
     *innovation = innov * p->d[0];
+    *nis = innov * innov / S;
     return *f_hat / p->k_a;
 }}
 """
@@ -82,7 +207,7 @@ def _sum(first: str, terms: list[str]) -> str:
     return " + ".join([first, *terms])
 
 
-def _step_body(law_title: str, law_expr: str) -> str:
+def _step_body(law_step: str) -> str:
     """The statements of :func:`kalman_step`, its loops unrolled in their order."""
     n = kk.NX
     out = ["    /* predict: x = F x + B u (F upper triangular: row i reads x[j >= i] only) */"]
@@ -101,12 +226,11 @@ def _step_body(law_title: str, law_expr: str) -> str:
             if i != j:
                 out.append(f"    s->P[{n * j + i}] = s->P[{n * i + j}];")
     out += [
-        f"    /* R_k: {law_title} */",
+        "    /* innovation z - H x, then R_k, S = H P H' + R_k, K = P H' / S (H = e0) */",
+        "    innov = z - s->x[0];",
         "    v_pred = s->x[1] * p->d[1];",
         "    (void)v_pred;",
-        f"    Rk = {law_expr};",
-        "    /* innovation z - H x, S = H P H' + R_k, K = P H' / S (H = e0) */",
-        "    innov = z - s->x[0];",
+        law_step.rstrip("\n"),
         "    S = s->P[0] + Rk;",
     ]
     out += [f"    k[{i}] = s->P[{n * i}] / S;" for i in range(n)]
@@ -155,12 +279,14 @@ def emit_kalman(compensator, precision: Precision) -> CompensatorC:
             f"{type(compensator.r_schedule).__name__} (packed kind {law_kind}); supported: "
             + ", ".join(R_LAW_NAMES.values())
         )
-    if s0.size != kk.S_R:
+    law = R_LAWS[law_kind]
+    r = p[kk.P_R : kk.P_R + kk.N_SCHEDULE]
+    if s0.size != kk.S_R + STATE_SIZE[law_kind](r) or np.any(s0[kk.S_R :] != 0.0):
         raise ValueError(
-            f"the C export supports R laws without state; "
-            f"{type(compensator.r_schedule).__name__} keeps {s0.size - kk.S_R} values"
+            f"the C export expects {law.name} R to keep {STATE_SIZE[law_kind](r)} values, zero "
+            f"at rest; {type(compensator.r_schedule).__name__} packs "
+            f"{s0[kk.S_R :].tolist()[:8]}...: update the C export"
         )
-    title, members, values, expr = R_LAWS[law_kind]
     lit = precision.literal
     d = p[kk.P_D : kk.P_D + 4]
     x0_si = float(compensator.x0[0])
@@ -175,7 +301,7 @@ def emit_kalman(compensator, precision: Precision) -> CompensatorC:
             precision.array(p[kk.P_Q : kk.P_Q + 16]),
             precision.array(d),
             lit(p[kk.P_KA]),
-            *[lit(v) for v in values(p[kk.P_R : kk.P_R + kk.N_SCHEDULE])],
+            *[lit(v) for v in law.values(r)],
         ]
     )
     lines = [
@@ -193,18 +319,50 @@ def emit_kalman(compensator, precision: Precision) -> CompensatorC:
         "        for (i = 0; i < 16; ++i) {",
         "            c->kalman.P[i] = P_start[i];",
         "        }",
+        *_LAW_INIT.get(law_kind, lambda r: [])(r),
         "    }",
     ]
-    law_name = R_LAW_NAMES[law_kind]
+    adaptive = law_kind in (kk.COVARIANCE_MATCHING, kk.SAGE_HUSA)
     return CompensatorC(
-        title=f"Kalman friction observer, {law_name} R",
-        types=_TYPES.format(law=members),
+        title=f"Kalman friction observer, {law.name} R",
+        types=_TYPES.format(law=law.members, state=law.state(r)),
         param_member="ns_kalman_params kalman;",
         state_member="ns_kalman_state kalman;",
-        functions=_FUNCTIONS.format(body=_step_body(title, expr)),
+        functions=(_MAX if adaptive else "")
+        + _FUNCTIONS.format(
+            body=_step_body(law.step(r)),
+            locals={kk.COVARIANCE_MATCHING: ", val", kk.SAGE_HUSA: ", val, dk, prev"}.get(
+                law_kind, ""
+            ),
+        ),
         init="\n".join(lines) + "\n",
         step=(
-            "    u_ff = ns_kalman_step(&c->p.kalman, &c->kalman, c->u_prev, y, &c->f_hat,\n"
-            "                          &c->innovation);\n"
+            "    u_ff = ns_kalman_step(&c->p.kalman, &c->kalman, c->u_prev, y, v_r, &c->f_hat,\n"
+            "                          &c->innovation, &c->nis);\n"
         ),
+        uses_reference=law_kind == kk.REFERENCE_SCALED,
     )
+
+
+#: the adaptive laws' max(a, b), as Python's: a unless b > a
+_MAX = """\
+static ns_real ns_max(ns_real a, ns_real b)
+{
+    return b > a ? b : a;
+}
+
+"""
+
+#: the schedule's state at rest (``RSchedule.initial_state``: zeros)
+_LAW_INIT: dict[int, Callable[[np.ndarray], list[str]]] = {
+    kk.COVARIANCE_MATCHING: lambda r: [
+        "        c->kalman.count = 0;",
+        "        c->kalman.head = 0;",
+        "        c->kalman.sum = NS_R(0.0);",
+        "        c->kalman.r = NS_R(0.0);",
+        f"        for (i = 0; i < {_window(r)}; ++i) {{",
+        "            c->kalman.buf[i] = NS_R(0.0);",
+        "        }",
+    ],
+    kk.SAGE_HUSA: lambda r: ["        c->kalman.k = 0.0;", "        c->kalman.r = NS_R(0.0);"],
+}

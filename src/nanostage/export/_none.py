@@ -29,5 +29,8 @@ def emit_none(compensator: None, precision: Precision) -> CompensatorC:
         state_member="",
         functions="",
         init="",
-        step=f"    u_ff = {zero};\n    c->f_hat = {zero};\n    c->innovation = {zero};\n",
+        step=(
+            f"    u_ff = {zero};\n    c->f_hat = {zero};\n    c->innovation = {zero};\n"
+            f"    c->nis = {zero};\n"
+        ),
     )

@@ -7,13 +7,30 @@ from collections.abc import Callable
 
 from ._base import CompensatorC
 from ._kalman import emit_kalman
+from ._linear import emit_linear
 from ._none import emit_none
 from ._precision import Precision
 
 #: ``Compensator.kind`` (``"none"`` for no compensator) -> its C emitter
 EMITTERS: dict[str, Callable[..., CompensatorC]] = {
     "none": emit_none,
+    # every Kalman kind is the one filter with its R law (the law is in the packed array)
     "kalman": emit_kalman,
+    "kalman-adaptive": emit_kalman,
+    "kalman-reference": emit_kalman,
+    "kalman-mehra": emit_kalman,
+    "kalman-sage-husa": emit_kalman,
+    "dob": emit_linear,
+    "eso": emit_linear,
+}
+
+#: kinds refused on purpose, with the reason the refusal gives
+REFUSED: dict[str, str] = {
+    kind: (
+        "it advances the nominal friction model (LuGre, GMS, ...) at the reference speed "
+        "every period, and the friction kernels have no C port in the export"
+    )
+    for kind in ("feedforward", "feedforward+kalman")
 }
 
 
@@ -50,8 +67,9 @@ def emit_compensator(compensator, precision: Precision) -> CompensatorC:
     """
     kind = "none" if compensator is None else getattr(compensator, "kind", None)
     if kind not in EMITTERS:
+        why = f" ({REFUSED[kind]})" if kind in REFUSED else ""
         raise ValueError(
-            f"compensator {kind!r} ({type(compensator).__name__}) has no C export; "
+            f"compensator {kind!r} ({type(compensator).__name__}) has no C export{why}; "
             f"supported: {', '.join(EMITTERS)}"
         )
     return EMITTERS[kind](compensator, precision)
