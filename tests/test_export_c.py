@@ -28,11 +28,12 @@ import pytest
 
 from nanostage import PID, KalmanFrictionObserver, Stage, simulate, sine
 from nanostage.cli import main
-from nanostage.compensators import ObserverConfig, registered
-from nanostage.compensators._kernels import kalman as kk
+from nanostage.compensators import ModelFeedforward, ObserverConfig, registered
 from nanostage.compensators import _kernels as ck
+from nanostage.compensators._kernels import kalman as kk
 from nanostage.control import _kernels as pk
 from nanostage.export import generate_c, supported_compensators
+from nanostage.friction import Coulomb, LuGre
 from nanostage.sim import _loop
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -163,6 +164,22 @@ def headline():
     return stage, PID.for_stage(stage), ref
 
 
+def _lugre_feedforward(stage: Stage) -> ModelFeedforward:
+    """The feedforward on a nominal LuGre model of ``stage``'s friction (its Coulomb,
+    static, Stribeck and viscous values, 2 µm of bristle travel to Coulomb; the
+    benchmark's LuGre stage) while the plant stays GMS: the model is not the plant."""
+    g = stage.friction
+    lugre = LuGre(
+        bristle_stiffness=g.coulomb_force / 2e-6,
+        bristle_damping=float(np.sqrt(g.coulomb_force / 2e-6)),
+        viscous_coefficient=g.viscous_coefficient,
+        coulomb_force=g.coulomb_force,
+        static_force=g.static_force,
+        stribeck_velocity=g.stribeck_velocity,
+    )
+    return ModelFeedforward(stage.mass, stage.force_constant, stage.control_period, lugre)
+
+
 COMPENSATORS = {
     "none": lambda s: None,
     "kalman-constant-R": lambda s: KalmanFrictionObserver.paper(s),
@@ -170,8 +187,17 @@ COMPENSATORS = {
     # the registry's default designs of the other exported kinds
     **{
         kind: registered()[kind].for_stage
-        for kind in ("kalman-reference", "kalman-mehra", "kalman-sage-husa", "dob", "eso")
+        for kind in (
+            "kalman-reference",
+            "kalman-mehra",
+            "kalman-sage-husa",
+            "dob",
+            "eso",
+            "feedforward",
+            "feedforward+kalman",
+        )
     },
+    "feedforward-lugre": _lugre_feedforward,
 }
 
 
@@ -227,7 +253,7 @@ def test_float64_export_is_the_loop_controller(name, nonlinear, headline, tmp_pa
     if name in ("kalman-mehra", "kalman-sage-husa"):  # R_k of the last step, not the prior
         r_last = s_end[kk.S_R + kk.RS_R]
         assert r_last > 0.0 and abs(r_last / r_base - 1.0) > 0.05
-    if comp is not None and not kalman:  # the linear observers estimate friction here
+    if comp is not None and not kalman:  # DOB, ESO, feedforward: a friction estimate
         assert np.max(np.abs(run.friction_estimate)) > 0.05
     if kalman:
         _, _, s0 = comp.pack(x0)
@@ -287,49 +313,57 @@ def test_velocity_scaled_law_is_exercised(headline):
 
 @needs_cc
 def test_generated_c_is_free_standing(headline, tmp_path):
-    """C99 with <math.h> only, no dynamic memory, no static or global variables: the
-    object file defines only the three functions (nm lists no data symbols)."""
+    """C99 with <math.h> only, no dynamic memory, no static or global variables, for
+    every supported kind (compiled with -Werror): the object file
+    defines only the API's functions (nm lists no data symbols); ``ns_controller_step``
+    exists only where the compensator reads no reference velocity."""
     stage, pid, _ = headline
-    for prec in ("float64", "float32"):
-        files = generate_c(stage, pid, KalmanFrictionObserver.paper(stage), precision=prec)
-        src = files["nanostage_controller.c"]
-        includes = [line for line in src.splitlines() if line.startswith("#include")]
-        assert includes == ["#include <math.h>", '#include "nanostage_controller.h"']
-        assert "#include" not in files["nanostage_controller.h"]
-        for word in ("malloc", "calloc", "free(", "static const", "extern"):
-            assert word not in src
-        # the only statics are functions (static ns_real ns_NAME(...))
-        statics = [line for line in src.splitlines() if line.startswith("static")]
-        assert statics and all(line.startswith("static ns_real ns_") for line in statics)
-        (tmp_path / "nanostage_controller.h").write_text(files["nanostage_controller.h"])
-        (tmp_path / "nanostage_controller.c").write_text(src)
-        obj = tmp_path / "c.o"
-        subprocess.run(
-            [CC, *CFLAGS, "-c", "nanostage_controller.c", "-o", str(obj)], cwd=tmp_path, check=True
-        )
-        nm = shutil.which("nm")
-        if nm is None:
-            continue
-        symbols = subprocess.run([nm, str(obj)], capture_output=True, text=True, check=True)
-        defined = {
-            line.split()[-1]: line.split()[-2]
-            for line in symbols.stdout.splitlines()
-            if len(line.split()) == 3
-        }
-        # T: code; no B/D/R/C data sections (globals, statics, constant tables)
-        assert {k for k, t in defined.items() if t == "T"} == {
-            "ns_controller_init",
-            "ns_controller_init_at",
-            "ns_controller_step",
-            "ns_controller_step_ref",
-        }
-        assert not {k for k, t in defined.items() if t in "BbDdCc"}
+    kinds = registered()
+    for kind in supported_compensators():
+        comp = None if kind == "none" else kinds[kind].for_stage(stage)
+        # float64 of every kind also compiles (-Werror) in the equality test above
+        for prec in (
+            ("float64", "float32") if kind in ("kalman", "kalman-reference") else ("float32",)
+        ):
+            files = generate_c(stage, pid, comp, precision=prec)
+            src = files["nanostage_controller.c"]
+            includes = [line for line in src.splitlines() if line.startswith("#include")]
+            assert includes == ["#include <math.h>", '#include "nanostage_controller.h"']
+            assert "#include" not in files["nanostage_controller.h"]
+            for word in ("malloc", "calloc", "free(", "static const", "extern"):
+                assert word not in src
+            # the only statics are functions (static ns_real ns_NAME(...))
+            statics = [line for line in src.splitlines() if line.startswith("static")]
+            assert statics and all(line.startswith("static ns_real ns_") for line in statics)
+            (tmp_path / "nanostage_controller.h").write_text(files["nanostage_controller.h"])
+            (tmp_path / "nanostage_controller.c").write_text(src)
+            obj = tmp_path / "c.o"
+            subprocess.run(
+                [CC, *CFLAGS, "-c", "nanostage_controller.c", "-o", str(obj)],
+                cwd=tmp_path,
+                check=True,
+            )
+            nm = shutil.which("nm")
+            if nm is None:
+                continue
+            symbols = subprocess.run([nm, str(obj)], capture_output=True, text=True, check=True)
+            defined = {
+                line.split()[-1]: line.split()[-2]
+                for line in symbols.stdout.splitlines()
+                if len(line.split()) == 3
+            }
+            api = {"ns_controller_init", "ns_controller_init_at", "ns_controller_step_ref"}
+            if comp is None or not comp.uses_reference:
+                api.add("ns_controller_step")
+            # T: code; no B/D/R/C data sections (globals, statics, constant tables)
+            assert {k for k, t in defined.items() if t == "T"} == api, kind
+            assert not {k for k, t in defined.items() if t in "BbDdCc"}, kind
 
 
 def test_unsupported_compensator_is_refused(headline):
-    """A compensator kind without an emitter: a ValueError naming it, why for the
-    feedforward kinds, and the supported kinds; every registered kind is exported but the
-    feedforward ones (docs/export.md)."""
+    """A compensator kind without an emitter: a ValueError naming it and the supported
+    kinds (every registered kind has one); a feedforward on a friction model without a C
+    form (here Coulomb): a ValueError naming the model and the supported ones."""
     stage, pid, _ = headline
 
     class Other:
@@ -338,12 +372,10 @@ def test_unsupported_compensator_is_refused(headline):
 
     with pytest.raises(ValueError, match=r"'other'.*no C export; supported: none, kalman"):
         generate_c(stage, pid, Other())
-    for kind in ("feedforward", "feedforward+kalman"):
-        comp = registered()[kind].for_stage(stage)
-        with pytest.raises(ValueError, match=r"no C export \(it advances the nominal friction"):
-            generate_c(stage, pid, comp)
-    kinds = set(registered()) - {"feedforward", "feedforward+kalman"}
-    assert set(supported_compensators()) == {"none", *kinds}
+    coulomb = ModelFeedforward(stage.mass, stage.force_constant, stage.control_period, Coulomb(0.2))
+    with pytest.raises(ValueError, match=r"supports the LuGre and GMS .* got Coulomb"):
+        generate_c(stage, pid, coulomb)
+    assert set(supported_compensators()) == {"none", *registered()}
     with pytest.raises(ValueError, match="precision must be one of float64, float32"):
         generate_c(stage, pid, None, precision="float16")
 
@@ -363,15 +395,15 @@ def test_cli_export_c(tmp_path, capsys):
     assert (out / "nanostage_controller.c").read_text() == expected["nanostage_controller.c"]
     capsys.readouterr()
     bad = tmp_path / "bad"
-    assert main(["export-c", "--compensator", "feedforward", "--out", str(bad)]) == 2
+    assert main(["export-c", "--compensator", "dahl", "--out", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("nanostage: error: --compensator") and "feedforward" in err
+    assert err.startswith("nanostage: error: --compensator") and "dahl" in err
     assert "kalman-adaptive" in err and "\n" not in err
     assert main(["export-c", "--precision", "float16", "--out", str(bad)]) == 2
     assert main(["export-c", "--bandwidth-hz", "1e6", "--out", str(bad)]) == 2
     assert not bad.exists()
     # the other kinds: their registry design (Compensator.for_stage), each choice once
-    for kind in ("kalman-reference", "kalman-mehra", "dob", "eso"):
+    for kind in ("kalman-reference", "kalman-mehra", "dob", "eso", "feedforward+kalman"):
         out = tmp_path / kind
         assert main(["export-c", "--compensator", kind, "--out", str(out)]) == 0
         expected = generate_c(stage, PID.for_stage(stage), registered()[kind].for_stage(stage))

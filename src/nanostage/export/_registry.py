@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ._base import CompensatorC
+from ._feedforward import emit_feedforward
 from ._kalman import emit_kalman
 from ._linear import emit_linear
 from ._none import emit_none
@@ -22,15 +23,9 @@ EMITTERS: dict[str, Callable[..., CompensatorC]] = {
     "kalman-sage-husa": emit_kalman,
     "dob": emit_linear,
     "eso": emit_linear,
-}
-
-#: kinds refused on purpose, with the reason the refusal gives
-REFUSED: dict[str, str] = {
-    kind: (
-        "it advances the nominal friction model (LuGre, GMS, ...) at the reference speed "
-        "every period, and the friction kernels have no C port in the export"
-    )
-    for kind in ("feedforward", "feedforward+kalman")
+    # LuGre and GMS nominal friction only (the emitter refuses the other models)
+    "feedforward": emit_feedforward,
+    "feedforward+kalman": emit_feedforward,
 }
 
 
@@ -67,9 +62,8 @@ def emit_compensator(compensator, precision: Precision) -> CompensatorC:
     """
     kind = "none" if compensator is None else getattr(compensator, "kind", None)
     if kind not in EMITTERS:
-        why = f" ({REFUSED[kind]})" if kind in REFUSED else ""
         raise ValueError(
-            f"compensator {kind!r} ({type(compensator).__name__}) has no C export{why}; "
+            f"compensator {kind!r} ({type(compensator).__name__}) has no C export; "
             f"supported: {', '.join(EMITTERS)}"
         )
     return EMITTERS[kind](compensator, precision)
