@@ -3,8 +3,9 @@
 :func:`generate_c` writes the PID, the friction compensator and the DAC of the compiled
 loop as ``nanostage_controller.h`` and ``nanostage_controller.c``: no dynamic memory, no
 global state, ``<math.h>`` only, from the same packed parameters the loop runs on. Each
-compensator kind has its own emitter (``_registry.EMITTERS``); docs/export.md gives the
-API, the scaling and the verification.
+compensator kind has its own emitter (``_registry.EMITTERS``: none, every Kalman R law,
+DOB, ESO, the LuGre/GMS model feedforward); docs/export.md gives the API, the scaling and
+the verification.
 """
 
 from ._generate import HEADER_NAME, SOURCE_NAME, generate_c

@@ -2,7 +2,9 @@
 
 The generated step is the loop's controller, period for period (see
 :func:`nanostage.sim._loop.closed_loop`): the compensator steps on the command applied
-over the previous period and the latest position sample, the PID runs on
+over the previous period, the latest position sample and (for a compensator with
+``uses_reference``) the reference's velocity and acceleration, passed to
+``ns_controller_step_ref`` as the loop passes the trajectory's exact ones; the PID runs on
 ``reference - sample`` with the feedforward ``F_hat / k_A`` added
 (:func:`nanostage.control._kernels.pid_step`), and the DAC quantises and clips. Every
 parameter comes from the packed arrays the loop runs on (``PID.pack``,
@@ -213,7 +215,7 @@ def generate_c(
 ) -> dict[str, str]:
     """The controller side of the loop as C99: ``{file name: text}`` of the two files.
 
-    ``ns_controller_step`` computes what the compiled loop's controller computes each
+    ``ns_controller_step_ref`` computes what the compiled loop's controller computes each
     period: compensator step, ``PID(e) + F_hat / k_A``, DAC. In ``"float64"`` the
     arithmetic is the loop's, operation for operation (the same numbers to the bit with a
     C compiler that keeps IEEE semantics: no ``-ffast-math``, no FMA contraction); in
@@ -228,7 +230,8 @@ def generate_c(
         The feedback controller (``PID.for_stage(stage)``).
     compensator : Compensator, optional
         The friction compensator built on ``stage``; None for the PID alone. Its kind
-        must have a C emitter (:func:`supported_compensators`).
+        must have a C emitter (:func:`supported_compensators`). If it reads the
+        reference (``uses_reference``), the export has ``ns_controller_step_ref`` only.
     precision : {"float64", "float32"}
         The C type of ``ns_real``.
 
