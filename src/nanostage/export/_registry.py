@@ -6,14 +6,26 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from ._base import CompensatorC
+from ._feedforward import emit_feedforward
 from ._kalman import emit_kalman
+from ._linear import emit_linear
 from ._none import emit_none
 from ._precision import Precision
 
 #: ``Compensator.kind`` (``"none"`` for no compensator) -> its C emitter
 EMITTERS: dict[str, Callable[..., CompensatorC]] = {
     "none": emit_none,
+    # every Kalman kind is the one filter with its R law (the law is in the packed array)
     "kalman": emit_kalman,
+    "kalman-adaptive": emit_kalman,
+    "kalman-reference": emit_kalman,
+    "kalman-mehra": emit_kalman,
+    "kalman-sage-husa": emit_kalman,
+    "dob": emit_linear,
+    "eso": emit_linear,
+    # LuGre and GMS nominal friction only (the emitter refuses the other models)
+    "feedforward": emit_feedforward,
+    "feedforward+kalman": emit_feedforward,
 }
 
 
