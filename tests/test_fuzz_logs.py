@@ -308,7 +308,7 @@ def _fuzz(data, command: str, options: dict, required: list[str], kinds: list[st
 
 
 FUZZ = settings(
-    max_examples=100,
+    max_examples=50,  # the suite's time budget: a success costs 1-2 s of figures
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

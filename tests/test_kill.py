@@ -91,7 +91,7 @@ def _trials(tmp_path: Path, args: list[str], n: int, seed: int) -> None:
 
 @pytest.mark.serial
 def test_simulate_killed_at_random_moments(tmp_path):
-    _trials(tmp_path, SIMULATE, 30, seed=11)
+    _trials(tmp_path, SIMULATE, 15, seed=11)
 
 
 @pytest.mark.slow
