@@ -157,6 +157,22 @@ def test_bad_compensator_and_cli_exit_2_nothing_written(tmp_path, capsys):
     assert not out.exists() and not sweep.partial_dir(out).exists()
 
 
+def test_every_registered_compensator_is_a_sweep_compensator(tmp_path):
+    # issue 12: "uses issue 9's compensators when they exist": each kind of the registry
+    # is designed, as in `nanostage compare`, on the nominal stage (never on a plant)
+    from nanostage.compensators import DisturbanceObserver, ExtendedStateObserver
+    from nanostage.studies.controllers import build_controller
+
+    spec = _spec(tmp_path, 'runs = 1\ncompensators = ["pid", "dob", "eso", "feedforward"]\n')
+    built = [build_controller(spec.controller(n), spec.stage) for n in spec.compensators]
+    assert built[0][1] is None
+    assert isinstance(built[1][1], DisturbanceObserver)
+    assert isinstance(built[2][1], ExtendedStateObserver)
+    assert built[3][1].kind == "feedforward"
+    with pytest.raises(ValueError, match=r"compensators\[1\]: 'pid\+kf' repeats"):
+        _spec(tmp_path, 'runs = 1\ncompensators = ["kalman", "pid+kf"]\n')
+
+
 # -- parameters and draws ----------------------------------------------------------------
 def test_parameter_paths_reach_nested_fields_and_refuse_unknown_ones():
     stage = Stage.default()

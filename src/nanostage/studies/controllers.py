@@ -40,13 +40,14 @@ def build_controller(
     adaptive: ObserverConfig | None = None,
     r_scale: float = 1.0,
     pid_options: Mapping[str, float] | None = None,
-) -> tuple[PID, KalmanFrictionObserver | None]:
+) -> tuple[PID, Compensator | None]:
     """The PID and the compensator (or None) of ``controller``, designed on ``nominal``.
 
     Parameters
     ----------
     controller : Controller or str
-        The label.
+        The label, or a compensator kind of :func:`compensator_kinds` (``"dob"``,
+        ``"eso"``, ...), designed by :func:`build_compensator`.
     nominal : Stage
         The stage the controller is designed on (mass, force constant, rates, delay).
     bandwidth_hz : float
@@ -66,10 +67,15 @@ def build_controller(
     -------
     pid : PID
         ``PID.for_stage(nominal, bandwidth_hz, **pid_options)``.
-    compensator : KalmanFrictionObserver or None
-        None for :attr:`Controller.PID`.
+    compensator : Compensator or None
+        None for :attr:`Controller.PID` and ``"none"``.
     """
     pid = PID.for_stage(nominal, bandwidth_hz, **dict(pid_options or {}))
+    if str(controller) not in {c.value for c in Controller}:
+        # a registry kind ("dob", "eso", "feedforward", ...): its own design on nominal
+        if r_scale != 1.0:
+            raise ValueError(f"r_scale applies to {', '.join(Controller)} only, got {controller!r}")
+        return pid, build_compensator(str(controller), nominal, config=config, adaptive=adaptive)
     label = Controller(controller)
     if label is Controller.PID:
         return pid, None

@@ -38,7 +38,7 @@ from ..._version import __version__
 from ...compensators import ConstantR, ObserverConfig, VelocityScaledR
 from ...io.tomlfile import read_toml
 from ...stage import Stage
-from ..controllers import DEFAULT_BANDWIDTH_HZ, Controller
+from ..controllers import DEFAULT_BANDWIDTH_HZ, Controller, compensator_kinds
 from . import distributions, parameters
 from .distributions import Distribution
 
@@ -262,7 +262,7 @@ class SweepSpec:
         Controller
             The label :func:`~nanostage.studies.controllers.build_controller` takes.
         """
-        return ALIASES.get(name) or Controller(name)
+        return _label(name)
 
     def canonical(self) -> dict[str, Any]:
         """Everything that decides the results, as plain JSON values (for the hash).
@@ -408,20 +408,24 @@ def _trajectory(key: str, table: Any, index: int) -> TrajectorySpec:
     return spec
 
 
+def _label(name: str) -> Controller | str:
+    """The study label of a spec's compensator name: an alias, a label or a kind."""
+    if name in ALIASES:
+        return ALIASES[name]
+    return Controller(name) if name in {c.value for c in Controller} else name
+
+
 def _compensators(value: Any) -> tuple[str, ...]:
-    allowed = list(ALIASES) + [c.value for c in Controller]
+    allowed = list(dict.fromkeys([*ALIASES, *(c.value for c in Controller), *compensator_kinds()]))
     if not isinstance(value, list) or not value:
         raise ValueError(
             f"compensators must be a non-empty list of names ({', '.join(allowed)}), got {value!r}"
         )
     names: list[str] = []
     for i, name in enumerate(value):
-        if not isinstance(name, str) or (
-            name not in ALIASES and name not in {c.value for c in Controller}
-        ):
+        if not isinstance(name, str) or name not in allowed:
             raise ValueError(f"compensators[{i}] must be one of {', '.join(allowed)}, got {name!r}")
-        label = ALIASES.get(name) or Controller(name)
-        if any((ALIASES.get(n) or Controller(n)) is label for n in names):
+        if any(_label(n) == _label(name) for n in names):
             raise ValueError(f"compensators[{i}]: {name!r} repeats a compensator already listed")
         names.append(name)
     return tuple(names)
