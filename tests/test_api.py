@@ -35,6 +35,9 @@ PUBLIC_MODULES = [
     "nanostage.analysis",
     "nanostage.studies.loop_analysis",
     "nanostage.studies.sweep",
+    "nanostage.studies.compare",
+    "nanostage.export",
+    "nanostage.presets",
 ]
 
 

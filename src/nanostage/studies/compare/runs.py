@@ -94,7 +94,14 @@ class CompareOutcome:
     error: np.ndarray | None = None
 
     def row(self) -> dict:
-        """The compare.csv row."""
+        """The compare.csv row of this run.
+
+        Returns
+        -------
+        dict
+            compensator, trajectory, frequency_hz, amplitude_nm, nrmse_percent,
+            rms_error_nm, peak_error_nm, stable.
+        """
         c = self.case
         return {
             "compensator": c.compensator,

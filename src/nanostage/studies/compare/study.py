@@ -43,6 +43,8 @@ class CompareStudy:
         Of :data:`~nanostage.studies.compare.runs.TRAJECTORIES`.
     sines : tuple of (float, float), optional
         ``(frequency_hz, amplitude_m)`` of the sine grid; the paper's if omitted.
+    name : str
+        The study's name among the studies (its key in the results).
     """
 
     compensators: tuple[str, ...] = field(default_factory=compensator_kinds)
@@ -122,11 +124,23 @@ class CompareResult:
     margins: list[dict[str, Any]] = field(default_factory=list)
 
     def rows(self) -> list[dict[str, Any]]:
-        """The compare.csv rows."""
+        """The compare.csv rows.
+
+        Returns
+        -------
+        list of dict
+            One per run, the :data:`COLUMNS` as keys.
+        """
         return [o.row() for o in self.outcomes]
 
     def csv_text(self) -> str:
-        """compare.csv as text (columns :data:`COLUMNS`)."""
+        """compare.csv as text.
+
+        Returns
+        -------
+        str
+            The header (:data:`COLUMNS`) and one line per run.
+        """
         buf = io.StringIO()
         writer = csv.DictWriter(buf, fieldnames=COLUMNS, lineterminator="\n")
         writer.writeheader()
@@ -137,7 +151,13 @@ class CompareResult:
         return buf.getvalue()
 
     def geo_mean(self) -> dict[str, float]:
-        """Geometric-mean NRMSE (%) per compensator over its stable runs (NaN if none)."""
+        """Geometric-mean NRMSE per compensator over its stable runs.
+
+        Returns
+        -------
+        dict of str to float
+            Compensator kind to NRMSE (%), NaN where no run was stable.
+        """
         out: dict[str, list[float]] = {}
         for o in self.outcomes:
             out.setdefault(o.case.compensator, [])
@@ -146,7 +166,13 @@ class CompareResult:
         return {k: (math.exp(sum(v) / len(v)) if v else math.nan) for k, v in out.items()}
 
     def summary(self) -> dict[str, Any]:
-        """Entries of summary.json: the rows, the geometric means and the loop margins."""
+        """Entries of summary.json.
+
+        Returns
+        -------
+        dict
+            The rows, the geometric means and the loop margins.
+        """
         geo = {k: (None if v != v else v) for k, v in self.geo_mean().items()}
         return {
             "compare": {
