@@ -9,10 +9,17 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 from typing import Any
 
-from ._common import existing_file, load_stages, number, out_dir
+from ._common import (
+    add_command,
+    add_out,
+    add_preset_option,
+    existing_file,
+    load_stages,
+    number,
+    pid_design,
+)
 
 
 def _speeds(text: str) -> tuple[float, ...]:
@@ -48,7 +55,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     # the controller is designed on --stage; the loop is analysed on --plant (default: the
     # same), e.g. a PID tuned for a rigid stage on a stage with a structural mode
     stage, model = load_stages(args)
-    pid = PID.for_stage(stage, args.bandwidth_hz)
+    bandwidth_hz, pid_options = pid_design(args)
+    pid = PID.for_stage(stage, bandwidth_hz, **pid_options)
     observer = None
     if args.observer != "none":
         from ..analysis import linear_kinds
@@ -63,9 +71,17 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     result = analyze(model, pid, observer, speeds=speeds, friction_stiffness=stiffness)
     record = {
         "nanostage_version": __version__,
-        "bandwidth_hz": args.bandwidth_hz,
+        "bandwidth_hz": bandwidth_hz,
         **result.to_dict(),
         "observer": args.observer,
+        "preset": args.preset,
+        "pid_options": pid_options,
+        "controller": {
+            "kp": pid.kp,
+            "ki": pid.ki,
+            "kd": pid.kd,
+            "derivative_cutoff_hz": pid.derivative_cutoff_hz,
+        },
         "stage": stage.to_dict(),
         "analysed_on": model.to_dict(),
     }
@@ -103,8 +119,23 @@ def add_parser(sub) -> None:
     """
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    cmd = sub.add_parser(
-        "analyze", help="loop analysis: margins, |S|, |T|, |PS|, Bode and Nyquist of the loop"
+    cmd = add_command(
+        sub,
+        "analyze",
+        help="loop analysis: margins, |S|, |T|, |PS|, Bode and Nyquist of the loop",
+        description=(
+            "Linear analysis of the sampled loop (python-control): the PID designed on the\n"
+            "nominal stage, alone and with the friction observer's second loop, closed around\n"
+            "the --plant. Computes per loop the crossover, gain, phase and disk margins and\n"
+            "the peaks of |S|, |T| and |PS|; an unstable loop is flagged and has margins 0.\n"
+            "Writes analysis.json and the figures (Bode of L, |S| and |T|, Nyquist, |PS|)."
+        ),
+        examples=[
+            "nanostage analyze                  # default stage, 80 Hz PID + observer",
+            "nanostage analyze --preset paper-calibrated --friction presliding --out calibrated",
+            "nanostage analyze --plant flexible_stage.toml --observer kalman-adaptive "
+            "--speeds-mm-s 0,0.4",
+        ],
     )
     cmd.add_argument(
         "--stage",
@@ -117,12 +148,14 @@ def add_parser(sub) -> None:
         help="stage TOML the loop is analysed on (default: the --stage one), e.g. a stage "
         "with a structural mode under a PID designed for a rigid --stage",
     )
+    add_preset_option(cmd)
     cmd.add_argument(
         "--bandwidth-hz",
         type=number(0, 1e9, low_open=True),
-        default=DEFAULT_BANDWIDTH_HZ,
-        help=f"PID crossover for PID.for_stage (Hz, default {DEFAULT_BANDWIDTH_HZ:g}), within "
-        "the --stage's reachable range (PID.max_bandwidth_hz)",
+        default=None,
+        help=f"PID crossover for PID.for_stage (Hz; default {DEFAULT_BANDWIDTH_HZ:g}, or the "
+        "--preset's), within the stage's reachable range "
+        "(PID.min_bandwidth_hz to PID.max_bandwidth_hz)",
     )
     from ..analysis import linear_kinds
 
@@ -132,33 +165,28 @@ def add_parser(sub) -> None:
         dest="observer",
         choices=["none", *linear_kinds(), "all"],
         default="kalman",
-        help="compensator of the second loop (default: kalman, constant R); "
-        "kalman-adaptive: one loop per --speeds-mm-s with R frozen there",
+        help="compensator of the second loop; kalman: constant R; kalman-adaptive: one "
+        "loop per --speeds-mm-s with the velocity-scaled R frozen there",
     )
     cmd.add_argument(
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`); default: the paper's Q and R",
+        help="observer.toml (from `nanostage tune`) (default: the paper's Q and R)",
     )
     cmd.add_argument(
         "--speeds-mm-s",
         type=_speeds,
         default=(0.0, 0.02, 0.4),
-        help="speeds (mm/s) at which the velocity-scaled R is frozen, comma-separated "
-        "(default: 0,0.02,0.4)",
+        help="speeds (mm/s, each in [0, 1e6]) at which kalman-adaptive's R is frozen, "
+        "comma-separated (default: 0,0.02,0.4)",
     )
     cmd.add_argument(
         "--friction",
         choices=["none", "presliding"],
         default="none",
-        help="friction in the plant model: none (default) or its pre-sliding stiffness as "
-        "a spring to ground on the driven body (N/m, from the model)",
+        help="friction in the linear plant model: none, or the friction model's "
+        "pre-sliding stiffness (N/m) as a spring to ground on the driven body",
     )
-    cmd.add_argument(
-        "--out",
-        type=out_dir,
-        default=Path("nanostage-analysis"),
-        help="output folder (default: nanostage-analysis)",
-    )
+    add_out(cmd, "nanostage-analysis", "analysis.json and the figures")
     cmd.set_defaults(func=_cmd_analyze)

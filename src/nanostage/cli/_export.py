@@ -1,11 +1,15 @@
-"""``nanostage export-c``: the controller side of the loop as C99 for a real-time target."""
+"""``nanostage export-c``: the controller side of the loop as C99 for a real-time target.
+
+Writes ``nanostage_controller.h`` and ``nanostage_controller.c`` (the PID, the
+compensator and the DAC quantisation with the gains baked in), the folder whole or not at
+all.
+"""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from ._common import UsageError, existing_file, number, out_dir
+from ._common import UsageError, add_command, add_out, existing_file, number
 
 #: the names --compensator takes beside the registered kinds: the observer with the
 #: velocity-scaled R law of --observer-config (the paper's law if the file has none)
@@ -71,9 +75,22 @@ def add_parser(sub) -> None:
     """
     from ..studies import DEFAULT_BANDWIDTH_HZ
 
-    exp = sub.add_parser(
+    exp = add_command(
+        sub,
         "export-c",
         help="write the controller (PID, observer, DAC) as C99: nanostage_controller.h/.c",
+        description=(
+            "Generates the controller side of the loop as C99 for a real-time target (math.h\n"
+            "only, no dynamic memory): the PID designed on the nominal stage (PID.for_stage\n"
+            "at --bandwidth-hz), the friction compensator fed forward beside it and the DAC,\n"
+            "gains computed here and baked in; ns_controller_step is called once per control\n"
+            "period. Writes nanostage_controller.h and nanostage_controller.c (docs/export.md)."
+        ),
+        examples=[
+            "nanostage export-c              # PID + Kalman observer into ./nanostage-controller",
+            "nanostage export-c --compensator none --precision float32 --out pid-only",
+            "nanostage export-c --stage my_stage.toml --observer-config tuning/observer.toml",
+        ],
     )
     exp.add_argument(
         "--stage",
@@ -84,31 +101,30 @@ def add_parser(sub) -> None:
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`); default: the paper's Q and R",
+        help="observer.toml (from `nanostage tune`) for kalman and kalman-adaptive "
+        "(default: the paper's Q and R)",
     )
     exp.add_argument(
         "--bandwidth-hz",
         type=number(0, 1e9, low_open=True),
         default=DEFAULT_BANDWIDTH_HZ,
-        help=f"PID crossover for PID.for_stage (Hz, default {DEFAULT_BANDWIDTH_HZ:g}), within "
-        "the stage's reachable range (up to 535.8 Hz on the default stage)",
+        help="PID crossover for PID.for_stage (Hz), within the stage's reachable range "
+        "(PID.min_bandwidth_hz to PID.max_bandwidth_hz: up to 535.8 Hz on the default stage)",
     )
     exp.add_argument(
         "--compensator",
         default="kalman",
         metavar="KIND",
-        help="friction compensator: " + ", ".join(_choices()) + " (default: kalman, constant R)",
+        help="friction compensator fed forward beside the PID: "
+        + ", ".join(_choices())
+        + " (kalman: constant R; default: kalman)",
     )
     exp.add_argument(
         "--precision",
         choices=["float64", "float32"],
         default="float64",
-        help="C arithmetic type (default: float64, the loop's numbers to the bit)",
+        help="C arithmetic type; float64: the simulated loop's operations, the same numbers "
+        "to the bit under IEEE semantics; float32: the same operations in float",
     )
-    exp.add_argument(
-        "--out",
-        type=out_dir,
-        default=Path("nanostage-controller"),
-        help="output folder (default: nanostage-controller)",
-    )
+    add_out(exp, "nanostage-controller", "nanostage_controller.h and nanostage_controller.c")
     exp.set_defaults(func=_cmd_export)

@@ -296,8 +296,8 @@ def add_parser(sub) -> None:
         choices=compensator_kinds(),
         default="kalman",
         help="friction compensator fed forward beside the PID, designed on the nominal "
-        "stage; kalman and kalman-adaptive take --observer-config (default: kalman; "
-        "--observer is the same option)",
+        "stage; kalman and kalman-adaptive take --observer-config; --observer is the same "
+        "option",
     )
     sim.add_argument(
         "--observer-config",

@@ -1,4 +1,9 @@
-"""``nanostage sweep``: Monte Carlo and grid sweeps over the plant's uncertain parameters."""
+"""``nanostage sweep``: Monte Carlo and grid sweeps over the plant's uncertain parameters.
+
+Writes ``runs.parquet`` (one row per plant, compensator and trajectory), ``summary.json``
+(NRMSE percentiles, unstable fractions, sensitivities), ``report.html`` and figures; a
+killed sweep resumes from the batches already on disk.
+"""
 
 from __future__ import annotations
 
@@ -7,9 +12,8 @@ import sys
 from collections.abc import Iterator
 from concurrent.futures import Executor
 from contextlib import contextmanager
-from pathlib import Path
 
-from ._common import UsageError, existing_file, number, out_dir
+from ._common import UsageError, add_command, add_out, existing_file, number
 
 _MISSING = (
     "nanostage sweep needs dask.distributed, pyarrow and tqdm: pip install 'nanostage[sweep]'"
@@ -150,24 +154,43 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    sw = sub.add_parser(
-        "sweep", help="Monte Carlo / grid sweep over uncertain plant parameters (Dask)"
+    sw = add_command(
+        sub,
+        "sweep",
+        help="Monte Carlo / grid sweep over uncertain plant parameters (Dask)",
+        description=(
+            "Draws plants around the nominal stage of SPEC.toml (random spreads and grids of\n"
+            "its parameters, docs/sweeps.md) and runs every compensator on every trajectory on\n"
+            "each, the controllers designed on the nominal stage only, on a local Dask\n"
+            "cluster or a --scheduler. Writes runs.parquet (NRMSE, stability, reason per run),\n"
+            "summary.json (NRMSE percentiles, unstable fraction, Spearman sensitivities),\n"
+            "report.html with the worst cases' traces, and figures. Run again with the same\n"
+            "--out, a killed sweep resumes from the batches on disk."
+        ),
+        examples=[
+            "nanostage sweep examples/09_sweep.toml          # ./sweep-output, all CPUs",
+            "nanostage sweep my_sweep.toml --workers 2 --out robustness",
+            "nanostage sweep my_sweep.toml --scheduler tcp://10.0.0.5:8786",
+        ],
     )
     sw.add_argument(
-        "spec", type=existing_file, metavar="SPEC.toml", help="the sweep (docs/sweeps.md)"
+        "spec",
+        type=existing_file,
+        metavar="SPEC.toml",
+        help="the sweep: nominal stage or preset, compensators, trajectories, spreads "
+        "(docs/sweeps.md)",
     )
-    sw.add_argument(
-        "--out",
-        type=out_dir,
-        default=Path("sweep-output"),
-        help="output folder (default sweep-output); a killed sweep resumes into it",
+    add_out(
+        sw,
+        "sweep-output",
+        "runs.parquet, summary.json, report.html and the figures (a killed sweep resumes into it)",
     )
     add_scheduler_option(sw)
     sw.add_argument(
         "--workers",
         type=number(1, 64, integer=True),
         default=None,
-        help="worker processes of the local Dask cluster (default: the CPU count); "
+        help="worker processes of the local Dask cluster, 1 to 64 (default: the CPU count); "
         "ignored with --scheduler",
     )
     sw.set_defaults(func=_cmd_sweep)

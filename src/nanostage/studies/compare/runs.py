@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,6 +48,8 @@ class CompareCase:
     built : Compensator, optional
         The compensator of ``compensator`` designed on ``stage`` (built once per kind by
         :func:`cases`; None for the PID alone).
+    pid_options : mapping
+        Further arguments of :meth:`PID.for_stage` (a preset's, :mod:`nanostage.presets`).
     """
 
     compensator: str
@@ -58,6 +61,7 @@ class CompareCase:
     bandwidth_hz: float
     seed: int
     built: Compensator | None = None
+    pid_options: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def keep(self) -> bool:
@@ -116,6 +120,7 @@ def cases(
     bandwidth_hz: float,
     seed: int,
     sines: tuple[tuple[float, float], ...] | None = None,
+    pid_options: Mapping[str, float] | None = None,
 ) -> list[CompareCase]:
     """Every compensator on every trajectory of the sets asked for.
 
@@ -133,6 +138,8 @@ def cases(
         Noise seed of every run.
     sines : tuple of (float, float), optional
         ``(frequency_hz, amplitude_m)`` of the sine grid; the paper's 3 x 4 if omitted.
+    pid_options : mapping, optional
+        Further arguments of :meth:`PID.for_stage`, the same for every case.
 
     Returns
     -------
@@ -140,18 +147,19 @@ def cases(
         Sines first (frequency, then amplitude), then the linear move, per compensator.
     """
     grid = sines or tuple((f, a) for f in data.SINE_FREQUENCIES_HZ for a in data.SINE_AMPLITUDES_M)
+    opts = dict(pid_options or {})
     out = []
     for kind in compensators:
         comp = build_compensator(kind, stage)
         if "sine-grid" in trajectories:
             out += [
-                CompareCase(kind, "sine", f, a, stage, plant, bandwidth_hz, seed, comp)
+                CompareCase(kind, "sine", f, a, stage, plant, bandwidth_hz, seed, comp, opts)
                 for f, a in grid
             ]
         if "linear" in trajectories:
             dist = data.LINEAR_DISTANCE_M
             out.append(
-                CompareCase(kind, "linear", 0.0, dist, stage, plant, bandwidth_hz, seed, comp)
+                CompareCase(kind, "linear", 0.0, dist, stage, plant, bandwidth_hz, seed, comp, opts)
             )
     return out
 
@@ -179,7 +187,7 @@ def run_case(case: CompareCase) -> CompareOutcome:
     else:
         ref = linear_move(stage.control_rate)
         start = 0.0
-    pid = PID.for_stage(stage, case.bandwidth_hz)
+    pid = PID.for_stage(stage, case.bandwidth_hz, **case.pid_options)
     res = simulate(case.plant, ref, pid, case.built, seed=case.seed, metric_start=start)
     t = err = None
     if case.keep:

@@ -89,6 +89,7 @@ class CompareStudy:
             setup.bandwidth_hz,
             setup.seed,
             self.sines,
+            pid_options=setup.pid_options,
         )
 
         def tick(o: CompareOutcome) -> None:
