@@ -423,15 +423,21 @@ def load_stages(args) -> tuple:
             f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
             f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
         )
-    bandwidth = pid_design(args)[0] if hasattr(args, "bandwidth_hz") else None
+    bandwidth, options = pid_design(args) if hasattr(args, "bandwidth_hz") else (None, {})
     if bandwidth is not None:
-        low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
+        # the range of the design actually asked for: the preset's margin and integral ratio
+        rule = {k: options[k] for k in ("phase_margin_deg", "integral_ratio") if k in options}
+        low, high = PID.min_bandwidth_hz(stage, **rule), PID.max_bandwidth_hz(stage, **rule)
         if not low <= bandwidth <= high:
             mode = getattr(stage, "mode", None)
             why = "" if mode is None else f" and its structural mode at {mode.frequency:g} Hz"
+            margin = rule.get("phase_margin_deg", 45.0)
+            what = "--bandwidth-hz"
+            if getattr(args, "bandwidth_hz", None) is None and loaded is not None:
+                what = f"the crossover of --preset {args.preset} (its [pid] bandwidth_hz)"
             raise UsageError(
-                f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage "
-                f"(phase margin 45 deg{why}: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), "
-                f"got {bandwidth:g}"
+                f"{what} must be in [{low:.3g}, {high:.4g}] Hz for this stage "
+                f"(phase margin {margin:g} deg{why}: PID.min_bandwidth_hz .. "
+                f"PID.max_bandwidth_hz), got {bandwidth:g}"
             )
     return stage, plant

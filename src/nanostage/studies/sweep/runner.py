@@ -118,6 +118,7 @@ def _prepared(spec: SweepSpec) -> tuple[list, list]:
                 spec.bandwidth_hz,
                 config=spec.observer,
                 adaptive=spec.adaptive,
+                pid_options=dict(spec.pid_options),
             )
             for name in spec.compensators
         ]
@@ -273,6 +274,7 @@ def rerun(spec: SweepSpec, run: int):
         spec.bandwidth_hz,
         config=spec.observer,
         adaptive=spec.adaptive,
+        pid_options=dict(spec.pid_options),
     )
     ref, end, start = spec.trajectories[ti].build(nominal.control_rate)
     try:

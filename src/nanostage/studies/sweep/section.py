@@ -41,6 +41,8 @@ def sweep_section(spec: SweepSpec, summary: dict[str, Any], figures: tuple[Figur
         ("seed", str(spec.seed)),
         ("PID crossover", f"{spec.bandwidth_hz:g} Hz, designed on the nominal stage"),
     ]
+    if spec.preset is not None:
+        items.insert(1, ("nominal stage", f"preset {spec.preset} (stage and PID design)"))
     items += [(f"uncertain {n}", d.describe()) for n, d in spec.uncertain]
     parts = [
         "<p>Every sampled plant is run with every compensator on every trajectory; the "

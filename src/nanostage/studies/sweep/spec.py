@@ -6,6 +6,7 @@ Layout (``docs/sweeps.md`` documents every key; ``examples/09_sweep.toml`` is on
     seed = 1
     compensators = ["pid", "kalman"]
     stage = "stage.toml"        # optional: the nominal stage (default Stage.default())
+    # or: preset = "paper-calibrated"  (a named stage with its PID design, not both)
     [trajectory]                # or [[trajectories]] for several
     kind = "sine"
     amplitude_nm = 2000
@@ -57,6 +58,7 @@ TOP_KEYS = (
     "trajectories",
     "uncertain",
     "stage",
+    "preset",
     "observer_config",
     "bandwidth_hz",
     "batch_size",
@@ -194,6 +196,12 @@ class SweepSpec:
         the sampled parameters set.
     bandwidth_hz : float
         PID crossover (Hz).
+    pid_options : tuple of (str, float)
+        Further arguments of :meth:`~nanostage.PID.for_stage` (``integral_ratio``,
+        ``phase_margin_deg``, ``nonlinear_gain``, ``nonlinear_width``): a preset's, none
+        without one.
+    preset : str, optional
+        The preset (:mod:`nanostage.presets`) the nominal stage and PID design come from.
     observer : ObserverConfig
         Observer tuning with constant R.
     adaptive : ObserverConfig
@@ -213,6 +221,8 @@ class SweepSpec:
     uncertain: tuple[tuple[str, Distribution], ...]
     stage: Stage
     bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ
+    pid_options: tuple[tuple[str, float], ...] = ()
+    preset: str | None = None
     observer: ObserverConfig = field(default_factory=ObserverConfig.paper)
     adaptive: ObserverConfig = field(default_factory=lambda: ObserverConfig.paper(True))
     batch_size: int = 1
@@ -283,6 +293,7 @@ class SweepSpec:
             "uncertain": {n: d.to_dict() for n, d in self.uncertain},
             "stage": self.stage.to_dict(),
             "bandwidth_hz": self.bandwidth_hz,
+            "pid_options": dict(self.pid_options),
             "observer": self.observer.to_dict(),
             "adaptive": self.adaptive.to_dict(),
             "batch_size": self.batch_size,
@@ -481,7 +492,21 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
     if unknown:
         raise ValueError(f"unknown key(s) {', '.join(unknown)} (allowed: {', '.join(TOP_KEYS)})")
     stage_value = data.get("stage")
-    if stage_value is None:
+    preset = data.get("preset")
+    pid_design: dict[str, float] = {"bandwidth_hz": DEFAULT_BANDWIDTH_HZ}
+    if preset is not None:
+        from ... import presets
+
+        if not isinstance(preset, str) or preset not in presets.names():
+            raise ValueError(f"preset must be one of {', '.join(presets.names())}, got {preset!r}")
+        if stage_value is not None:
+            given = repr(stage_value) if isinstance(stage_value, str) else "a [stage] table"
+            raise ValueError(
+                f"stage and preset exclude each other (the preset {preset} is a stage), "
+                f"got stage = {given}"
+            )
+        stage, pid_design = presets.load(preset)
+    elif stage_value is None:
         stage = Stage.default()
     elif isinstance(stage_value, dict):
         stage = Stage.from_dict(stage_value, source="stage")
@@ -508,15 +533,28 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
     names = [t.name for t in trajectories]
     if len(set(names)) != len(names):
         raise ValueError(f"trajectory names must differ (give each a name), got {names}")
+    pid_options = dict(pid_design)
     bandwidth = check.in_range(
-        "bandwidth_hz", data.get("bandwidth_hz", DEFAULT_BANDWIDTH_HZ), 0, 1e9, "Hz", low_open=True
+        "bandwidth_hz",
+        data.get("bandwidth_hz", pid_options.pop("bandwidth_hz")),
+        0,
+        1e9,
+        "Hz",
+        low_open=True,
     )
     from ...control import PID
 
-    low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
+    # the range of the design asked for: a preset's phase margin and integral ratio
+    rule = {k: pid_options[k] for k in ("phase_margin_deg", "integral_ratio") if k in pid_options}
+    low, high = PID.min_bandwidth_hz(stage, **rule), PID.max_bandwidth_hz(stage, **rule)
     if not low <= bandwidth <= high:
+        what = (
+            "bandwidth_hz"
+            if "bandwidth_hz" in data or preset is None
+            else (f"bandwidth_hz (the preset {preset}'s)")
+        )
         raise ValueError(
-            f"bandwidth_hz must be in [{low:.3g}, {high:.4g}] Hz for this stage "
+            f"{what} must be in [{low:.3g}, {high:.4g}] Hz for this stage "
             f"(PID.min_bandwidth_hz .. PID.max_bandwidth_hz), got {bandwidth:g}"
         )
     table = data.get("uncertain", {})
@@ -541,6 +579,8 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
         uncertain=tuple(uncertain),
         stage=stage,
         bandwidth_hz=bandwidth,
+        pid_options=tuple(pid_options.items()),
+        preset=preset,
         observer=observer,
         adaptive=adaptive,
         source=source,
