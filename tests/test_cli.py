@@ -337,3 +337,30 @@ def test_simulation_result_repr_is_a_summary():
     assert f"NRMSE {res.nrmse(0.0):.3g} %" in text
     assert "friction_estimate" in text and "array(" not in text and "[" not in text
     assert len(text) < 400
+
+
+@pytest.mark.parametrize("name", ["analyze", "compare", "sweep", "export-c"])
+def test_readme_usage_lines_name_the_real_options(name):
+    """README.md's command list against argparse: each of these usage entries names
+    every option of the subcommand's parser and no other (``nanostage CMD --help``)."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = readme.split("## Command line", 1)[1].split("```", 2)[1]
+    entry, inside = [], False
+    for line in block.splitlines():
+        if line.startswith("nanostage "):
+            inside = line.startswith(f"nanostage {name} ")
+        if inside:
+            entry.append(line)
+    assert entry, f"README.md has no usage line for nanostage {name}"
+    written = set(re.findall(r"--[a-z][a-z0-9-]*", "\n".join(entry)))
+    _, commands = _subcommands()
+    real = {
+        s
+        for action in commands[name]._actions
+        for s in action.option_strings
+        if s.startswith("--") and s != "--help"
+    }
+    assert written == real, f"README only {written - real}, missing {real - written}"
