@@ -135,6 +135,12 @@ def test_compare_cli_records_the_preset(tmp_path, preset):
     assert summary["pid_options"] == _options(pid)
     assert summary["stage"] == _as_json(stage.to_dict())
     assert [r["compensator"] for r in summary["compare"]["rows"]] == ["none"]
+    # the loop margins of the section are the preset PID's too (nanostage.analysis)
+    from nanostage.analysis import analyze
+
+    (loop,) = analyze(stage, PID.for_stage(stage, **pid), []).loops
+    (row,) = summary["compare"]["loop_margins"]
+    assert row["phase_margin_deg"] == pytest.approx(loop.metrics()["phase_margin_deg"], rel=1e-12)
 
 
 def test_compare_refuses_a_preset_beside_a_stage(tmp_path, capsys):

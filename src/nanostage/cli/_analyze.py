@@ -125,16 +125,17 @@ def add_parser(sub) -> None:
         help="loop analysis: margins, |S|, |T|, |PS|, Bode and Nyquist of the loop",
         description=(
             "Linear analysis of the sampled loop (python-control): the PID designed on the\n"
-            "nominal stage, alone and with the friction observer's second loop, closed around\n"
-            "the --plant. Computes per loop the crossover, gain, phase and disk margins and\n"
-            "the peaks of |S|, |T| and |PS|; an unstable loop is flagged and has margins 0.\n"
-            "Writes analysis.json and the figures (Bode of L, |S| and |T|, Nyquist, |PS|)."
+            "nominal stage, alone and with the linear form of a friction compensator (the\n"
+            "Kalman observer's second loop, DOB, ESO, ...), closed around the --plant\n"
+            "(docs/analysis.md). Computes per loop the crossover, gain, phase and disk\n"
+            "margins and the peaks of |S|, |T| and |PS|; an unstable loop is flagged and has\n"
+            "margins 0. Writes analysis.json and the figures (Bode of L, |S| and |T|,\n"
+            "Nyquist, |PS|)."
         ),
         examples=[
             "nanostage analyze                  # default stage, 80 Hz PID + observer",
             "nanostage analyze --preset paper-calibrated --friction presliding --out calibrated",
-            "nanostage analyze --plant flexible_stage.toml --observer kalman-adaptive "
-            "--speeds-mm-s 0,0.4",
+            "nanostage analyze --compensator all --speeds-mm-s 0,0.4 --out all-kinds",
         ],
     )
     cmd.add_argument(
@@ -165,8 +166,12 @@ def add_parser(sub) -> None:
         dest="observer",
         choices=["none", *linear_kinds(), "all"],
         default="kalman",
-        help="compensator of the second loop; kalman: constant R; kalman-adaptive: one "
-        "loop per --speeds-mm-s with the velocity-scaled R frozen there",
+        metavar="KIND",
+        help="compensator whose linear form closes the second loop beside the PID: "
+        + ", ".join(["none", *linear_kinds(), "all"])
+        + " (--compensator is the same option); kalman: constant R; kalman-adaptive and "
+        "kalman-reference: one loop per --speeds-mm-s with R frozen there; all: every "
+        "kind with a linear form",
     )
     cmd.add_argument(
         "--observer-config",
@@ -178,8 +183,8 @@ def add_parser(sub) -> None:
         "--speeds-mm-s",
         type=_speeds,
         default=(0.0, 0.02, 0.4),
-        help="speeds (mm/s, each in [0, 1e6]) at which kalman-adaptive's R is frozen, "
-        "comma-separated (default: 0,0.02,0.4)",
+        help="speeds (mm/s, each in [0, 1e6]) at which a velocity- or reference-scaled R "
+        "is frozen, comma-separated (default: 0,0.02,0.4)",
     )
     cmd.add_argument(
         "--friction",

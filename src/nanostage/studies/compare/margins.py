@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import io
+from collections.abc import Mapping
 from typing import Any
 
 from ...analysis import analyze, loop_label
@@ -28,7 +29,10 @@ MARGIN_COLUMNS = (
 
 
 def loop_margins(
-    compensators: tuple[str, ...], stage: Stage, bandwidth_hz: float
+    compensators: tuple[str, ...],
+    stage: Stage,
+    bandwidth_hz: float,
+    pid_options: Mapping[str, float] | None = None,
 ) -> list[dict[str, Any]]:
     """One row per analysed loop of each compensator kind (``"none"``: the PID alone).
 
@@ -45,13 +49,15 @@ def loop_margins(
         The nominal stage.
     bandwidth_hz : float
         PID crossover (Hz).
+    pid_options : mapping, optional
+        Further arguments of :meth:`PID.for_stage` (a preset's), as the runs take them.
 
     Returns
     -------
     list of dict
         Rows with the keys :data:`MARGIN_COLUMNS` (``inf`` and NaN as None).
     """
-    pid = PID.for_stage(stage, bandwidth_hz)
+    pid = PID.for_stage(stage, bandwidth_hz, **dict(pid_options or {}))
     built = [(k, build_compensator(k, stage)) for k in compensators if k != "none"]
     result = analyze(stage, pid, [c for _, c in built])
     loops = list(result.loops)

@@ -99,7 +99,9 @@ class CompareStudy:
         outcomes = parallel_map(
             run_case, todo, executor=setup.executor, workers=setup.workers, progress=tick
         )
-        margins = loop_margins(self.compensators, setup.stage, setup.bandwidth_hz)
+        margins = loop_margins(
+            self.compensators, setup.stage, setup.bandwidth_hz, setup.pid_options
+        )
         return CompareResult(outcomes, setup, margins)
 
 
