@@ -78,17 +78,19 @@ def add_parser(sub) -> None:
     exp = add_command(
         sub,
         "export-c",
-        help="write the controller (PID, observer, DAC) as C99: nanostage_controller.h/.c",
+        help="write the controller (PID, compensator, DAC) as C99: nanostage_controller.h/.c",
         description=(
             "Generates the controller side of the loop as C99 for a real-time target (math.h\n"
             "only, no dynamic memory): the PID designed on the nominal stage (PID.for_stage\n"
-            "at --bandwidth-hz), the friction compensator fed forward beside it and the DAC,\n"
-            "gains computed here and baked in; ns_controller_step is called once per control\n"
-            "period. Writes nanostage_controller.h and nanostage_controller.c (docs/export.md)."
+            "at --bandwidth-hz), the friction compensator fed forward beside it (the Kalman\n"
+            "kinds, DOB, ESO, model feedforward) and the DAC, gains computed here and baked\n"
+            "in; ns_controller_step (or ns_controller_step_ref, with the reference's\n"
+            "derivatives) is called once per control period. Writes nanostage_controller.h\n"
+            "and nanostage_controller.c (docs/export.md)."
         ),
         examples=[
             "nanostage export-c              # PID + Kalman observer into ./nanostage-controller",
-            "nanostage export-c --compensator none --precision float32 --out pid-only",
+            "nanostage export-c --compensator dob --precision float32 --out dob-float32",
             "nanostage export-c --stage my_stage.toml --observer-config tuning/observer.toml",
         ],
     )
