@@ -1,6 +1,8 @@
 """Calibrate the stage and PID on the founding paper's PID-only facts (issue 14).
 
-Fits the PID bandwidth and integral action (with the nonlinear gain), the friction per
+Fits the PID bandwidth (as a fraction of the highest crossover PID.for_stage allows on
+the candidate stage: the mode's gain-stabilisation rule is a constraint of the search)
+and integral action (with the nonlinear gain), the friction per
 unit mass, its pre-sliding distance, static and viscous parts, the first structural mode
 and the command delay to what the paper measured
 WITHOUT the observer (Figs. 4, 6 and 8), with scipy's differential evolution, prints the
@@ -8,13 +10,14 @@ objective per generation and the fit of every fact, and with ``--write`` stores 
 result as the preset ``paper-calibrated`` (src/nanostage/presets/paper-calibrated.toml).
 The observer's results are then predicted, not fitted: ``nanostage reproduce``.
 
-    .venv/bin/python examples/10_calibrate_paper.py --workers 2 --write
-        [--generations 6] [--population 3]
+    .venv/bin/python examples/10_calibrate_paper.py --workers 2 --write --generations 12
+        [--population 3]
 
-runs the search: about 220 evaluations of 8 short PID-only runs each (8 minutes on two
-shared cores). Without ``--search`` or ``--write`` it only checks the stored preset: it
-recomputes the search objective at the recorded values (a few seconds) and prints it
-beside the recorded one.
+runs the search that wrote the preset: 416 evaluations of 8 short PID-only runs each
+(385 s on two shared cores; the default 6 generations, 224 evaluations, about 200 s,
+stop short of the optimum, see docs/calibration.md). Without ``--search`` or ``--write``
+it only checks the stored preset: it recomputes the search objective at the recorded
+values (a few seconds) and prints it beside the recorded one.
 """
 
 from __future__ import annotations

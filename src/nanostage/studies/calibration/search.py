@@ -19,10 +19,20 @@ Objective (sum of squared log errors, each fact weighted 1):
   lies more than 0.5 s from a start or stop of the motion (Fig. 8).
 
 The free parameters (:data:`PARAMETERS`, bounds argued in docs/calibration.md) are the
-PID's crossover, integral ratio and nonlinear gain and width; the GMS friction's Coulomb
+PID's crossover (as a fraction of the highest one :meth:`PID.for_stage
+<nanostage.PID.for_stage>` allows on the candidate stage, see below), integral ratio and
+nonlinear gain and width; the GMS friction's Coulomb
 force per unit mass, pre-sliding distance, viscous coefficient per unit mass and static
 over Coulomb ratio; the first structural mode's frequency and the command delay. The mass,
 force constant, sensor and rates stay the default stage's.
+
+The design rule is a constraint of the search, not a penalty: on a stage with a
+structural mode :meth:`PID.for_stage <nanostage.PID.for_stage>` refuses a crossover whose
+loop gain over the resonance exceeds 1/2 (about 0.09 times the mode frequency). The search
+therefore draws ``bandwidth_fraction`` and :func:`build` sets the crossover to
+``bandwidth_fraction * PID.max_bandwidth_hz(stage, 45 deg, integral_ratio)`` on the
+candidate stage (its mode and delay): every point of the search box is a PID the toolkit
+can tune, and the optimiser cannot leave the feasible set.
 
 To stay cheap the search runs 7 of the 12 sines (0.5 and 1.5 Hz at 1000, 2000 and
 10000 nm, 1 Hz at 2000 nm) and the move shortened to 1.5 mm (it still reaches the
@@ -41,6 +51,7 @@ from typing import Any
 
 import numpy as np
 
+from ...control import PID
 from ...friction import GMS
 from ...mode import FlexibleMode
 from ...parallel import parallel_map, worker_count
@@ -50,7 +61,7 @@ from . import facts as fx
 #: the free parameters: name, lower and upper bound, log-scaled search; reasons in
 #: docs/calibration.md ("Calibration on the PID-only facts")
 PARAMETERS: tuple[tuple[str, float, float, bool], ...] = (
-    ("bandwidth_hz", 20.0, 150.0, True),
+    ("bandwidth_fraction", 0.2, 1.0, True),  # of PID.max_bandwidth_hz on the candidate
     ("integral_ratio", 2.0, 100.0, True),
     ("nonlinear_gain", 0.0, 10.0, False),
     ("nonlinear_width", 0.1e-6, 10e-6, True),
@@ -69,6 +80,8 @@ SEARCH_SINES = (
 SEARCH_DISTANCE = 1.5e-3
 #: Stribeck velocity: held at the default stage's
 STRIBECK_VELOCITY = 1e-4
+#: phase margin of the calibrated PID (degrees): PidDesign's default
+PHASE_MARGIN_DEG = 45.0
 
 
 def _decode(x: Sequence[float]) -> dict[str, float]:
@@ -103,7 +116,8 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
         damping 0.02 and mass ratio 0.2, the interface's defaults) and the command delay
         (rounded to whole control periods).
     design : PidDesign
-        The PID design (phase margin 45 deg).
+        The PID design (phase margin 45 deg), its crossover ``bandwidth_fraction`` times
+        :meth:`PID.max_bandwidth_hz <nanostage.PID.max_bandwidth_hz>` on ``stage``.
     """
     base = Stage.default() if base is None else base
     fc = values["coulomb_per_mass"] * base.mass
@@ -116,16 +130,18 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
         viscous_coefficient=values["viscous_per_mass"] * base.mass,
         attraction=2e3,
     )
-    design = fx.PidDesign(
-        bandwidth_hz=values["bandwidth_hz"],
-        integral_ratio=values["integral_ratio"],
-        nonlinear_gain=values["nonlinear_gain"],
-        nonlinear_width=values["nonlinear_width"],
-    )
     stage = base.replace(
         friction=friction,
         mode=FlexibleMode(values["mode_frequency"]),
         command_delay=round(values["command_delay"]),
+    )
+    reachable = PID.max_bandwidth_hz(stage, PHASE_MARGIN_DEG, values["integral_ratio"])
+    design = fx.PidDesign(
+        bandwidth_hz=values["bandwidth_fraction"] * reachable,
+        integral_ratio=values["integral_ratio"],
+        phase_margin_deg=PHASE_MARGIN_DEG,
+        nonlinear_gain=values["nonlinear_gain"],
+        nonlinear_width=values["nonlinear_width"],
     )
     return stage, design
 
@@ -300,7 +316,9 @@ def calibrate(
     def report(intermediate_result) -> None:
         if log is not None:
             v = _decode(intermediate_result.x)
+            crossover = build(v)[1].bandwidth_hz
             text = ", ".join(f"{k} {val:.4g}" for k, val in v.items())
+            text += f" (crossover {crossover:.4g} Hz)"
             log(f"objective {intermediate_result.fun:.4g} after {count[0]} evaluations: {text}")
 
     res = differential_evolution(
