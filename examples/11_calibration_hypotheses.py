@@ -11,11 +11,14 @@ H3  The linear-move gain of the observer is capped by the sensor noise floor. Th
     move, PID alone and with the velocity-scaled R, with 0.3 nm of noise and without.
 M   Why the calibrated stage misses the linear-move gain: the 10 mm move on the preset
     paper-calibrated as calibrated and with its break-away removed (static = Coulomb).
+N   What the calibrated nonlinear gain does: the 0.5 Hz / 2000 nm sine, PID alone, on
+    paper-calibrated with the nonlinear gain 0, 2 and as calibrated (limit-cycle verdict,
+    NRMSE, share of the error's energy above 20 Hz and its peak frequency).
 
-    .venv/bin/python examples/11_calibration_hypotheses.py [h1] [h2] [h3] [m] [all]
+    .venv/bin/python examples/11_calibration_hypotheses.py [h1] [h2] [h3] [m] [n] [all]
 
 Without arguments it runs H2 (closed-loop poles, a second); ``all`` runs every one (H1,
-H3 and M simulate: a few minutes on two shared cores).
+H3, M and N simulate: a few minutes on two shared cores).
 """
 
 from __future__ import annotations
@@ -173,9 +176,48 @@ def m() -> None:
         )
 
 
+def _nonlinear_job(alpha):
+    from nanostage import presets
+    from nanostage.sim import simulate
+    from nanostage.trajectory import sine
+
+    stage, pid = presets.load("paper-calibrated")
+    if alpha is not None:
+        pid = {**pid, "nonlinear_gain": alpha}
+    start = data.SINE_STARTUP_PERIODS / 0.5
+    periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
+    ref = sine(2e-6, 0.5, periods / 0.5, stage.control_rate)
+    r = simulate(stage, ref, PID.for_stage(stage, **pid), None, seed=0, metric_start=start)
+    w = r.t >= start
+    e = r.error[w] - r.error[w].mean()
+    # energy of the error per frequency over the evaluated periods (Parseval on the rfft)
+    power = np.abs(np.fft.rfft(e)) ** 2
+    f = np.fft.rfftfreq(e.size, r.t[1] - r.t[0])
+    high = f >= 20.0
+    return (
+        pid["nonlinear_gain"],
+        r.limit_cycle,
+        r.nrmse(start),
+        float(power[high].sum() / power.sum()),
+        float(f[high][np.argmax(power[high])]),
+    )
+
+
+def n() -> None:
+    print("N: 0.5 Hz / 2000 nm sine on paper-calibrated, PID alone, by nonlinear gain")
+    for alpha, cycle, nrmse, share, peak in parallel_map(
+        _nonlinear_job, [0.0, 2.0, None], workers=2
+    ):
+        print(
+            f"  nonlinear gain {alpha:.3g}: limit cycle {'yes' if cycle else 'no'}, NRMSE "
+            f"{nrmse:.3g} %, {100 * share:.1f} % of the error energy above 20 Hz "
+            f"(peak at {peak:.1f} Hz)"
+        )
+
+
 if __name__ == "__main__":
     chosen = sys.argv[1:] or ["h2"]
     if chosen == ["all"]:
-        chosen = ["h1", "h2", "h3", "m"]
+        chosen = ["h1", "h2", "h3", "m", "n"]
     for name in chosen:
-        {"h1": h1, "h2": h2, "h3": h3, "m": m}[name]()
+        {"h1": h1, "h2": h2, "h3": h3, "m": m, "n": n}[name]()
