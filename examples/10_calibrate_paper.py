@@ -1,7 +1,8 @@
 """Calibrate the stage and PID on the founding paper's PID-only facts (issue 14).
 
-Fits the PID bandwidth (as a fraction of the highest crossover PID.for_stage allows on
-the candidate stage: the mode's gain-stabilisation rule is a constraint of the search)
+Fits the PID bandwidth (as a fraction of the highest crossover the mode's
+gain-stabilisation rule of PID.for_stage allows on the candidate stage, the nonlinear
+PID's large-error gain included: the rule is a constraint of the search)
 and integral action (with the nonlinear gain), the friction per
 unit mass, its pre-sliding distance, static and viscous parts, the first structural mode
 and the command delay to what the paper measured
@@ -14,8 +15,8 @@ The observer's results are then predicted, not fitted: ``nanostage reproduce``.
         [--population 3]
 
 runs the search that wrote the preset: 416 evaluations of 8 short PID-only runs each
-(385 s on two shared cores; the default 6 generations, 224 evaluations, about 200 s,
-stop short of the optimum, see docs/calibration.md). Without ``--search`` or ``--write``
+(216 s on two shared cores; the default 6 generations, 224 evaluations, stop while
+the objective still falls, see docs/calibration.md). Without ``--search`` or ``--write``
 it only checks the stored preset: it recomputes the search objective at the recorded
 values (a few seconds) and prints it beside the recorded one.
 """

@@ -19,7 +19,13 @@ from nanostage import PID, Stage, presets
 from nanostage.cli import main
 from nanostage.studies.calibration import PARAMETERS, PidDesign
 from nanostage.studies.calibration.facts import PAPER_PID_NRMSE, phase_lag_deg, run_fact_job
-from nanostage.studies.calibration.search import _bounds, _decode, build, objective_terms
+from nanostage.studies.calibration.search import (
+    _bounds,
+    _decode,
+    build,
+    objective_terms,
+    reachable_bandwidth_hz,
+)
 from nanostage.studies.paper.runs import peak_to_motion_edge
 
 PAPER_GRID = {
@@ -60,8 +66,9 @@ def test_the_objective_is_zero_on_the_paper_facts_and_a_squared_log_off_them():
 
 def test_every_point_of_the_search_box_is_a_pid_the_design_rule_accepts():
     # PID.for_stage's mode rule (docs/analysis.md, gain stabilisation): on the candidate
-    # stage the loop gain |C(jw) k_A X2/F(jw)| stays <= 1/2 over w_m (1 +- 4 zeta); the
-    # loop gain is recomputed here with python-control from the PID's gains and
+    # stage the loop gain |C(jw) k_A X2/F(jw)| stays <= 1/2 over w_m (1 +- 4 zeta), and
+    # the search holds the nonlinear PID's large-error gain (1 + alpha) |L| to it too;
+    # the loop gain is recomputed here with python-control from the PID's gains and
     # FlexibleMode.transfer_function, not with the rule's own code
     import control as ct
     from scipy.stats import qmc
@@ -71,7 +78,9 @@ def test_every_point_of_the_search_box_is_a_pid_the_design_rule_accepts():
     for x in points:
         values = _decode(x)
         stage, design = build(values)
-        reachable = PID.max_bandwidth_hz(stage, design.phase_margin_deg, design.integral_ratio)
+        limit = PID.max_bandwidth_hz(stage, design.phase_margin_deg, design.integral_ratio)
+        reachable = reachable_bandwidth_hz(stage, design.integral_ratio, design.nonlinear_gain)
+        assert reachable <= limit
         assert design.bandwidth_hz == pytest.approx(values["bandwidth_fraction"] * reachable)
         pid = design.build(stage)  # never refused
         s = ct.tf("s")
@@ -80,10 +89,12 @@ def test_every_point_of_the_search_box_is_a_pid_the_design_rule_accepts():
         loop = c * stage.force_constant * ct.tf(*stage.force_to_position())
         mode = stage.mode
         band = 2 * np.pi * mode.frequency * (1 + 4 * mode.damping * np.linspace(-1, 1, 161))
-        assert np.max(np.abs(loop(1j * band))) <= 0.5 * (1 + 1e-9)
-    # the box reaches the rule's limit and no further: 0.1 % above it is refused
+        large_error = (1 + design.nonlinear_gain) * np.max(np.abs(loop(1j * band)))
+        assert large_error <= 0.5 * (1 + 1e-9)
+    # a linear PID reaches the rule's limit and no further: 0.1 % above it is refused
+    assert reachable_bandwidth_hz(stage, design.integral_ratio, 0.0) == limit
     with pytest.raises(ValueError, match="structural mode"):
-        PID.for_stage(stage, reachable * 1.001, **design.options())
+        PID.for_stage(stage, limit * 1.001, **design.options())
 
 
 def test_peak_to_motion_edge_on_a_synthetic_move():
@@ -124,7 +135,7 @@ def test_the_calibrated_preset_fits_the_paper_headline_pid_figure():
     # Fig. 4: 8.42 % with a significant phase lag; the fit's claim, measured again. The
     # search's headline run is this one (same sine, seed 0), so its recorded term
     # ln(NRMSE / 8.42 %)^2 must come back exactly; under the mode rule the constrained
-    # fit lands 1.66x above the paper's figure (docs/calibration.md), not on it
+    # fit lands 1.44x above the paper's figure (docs/calibration.md), not on it
     stage, pid = presets.load("paper-calibrated")
     design = PidDesign(**pid)
     r = run_fact_job(("sine", stage, design, 0.5, 2e-6, 0))

@@ -30,9 +30,11 @@ The design rule is a constraint of the search, not a penalty: on a stage with a
 structural mode :meth:`PID.for_stage <nanostage.PID.for_stage>` refuses a crossover whose
 loop gain over the resonance exceeds 1/2 (about 0.09 times the mode frequency). The search
 therefore draws ``bandwidth_fraction`` and :func:`build` sets the crossover to
-``bandwidth_fraction * PID.max_bandwidth_hz(stage, 45 deg, integral_ratio)`` on the
-candidate stage (its mode and delay): every point of the search box is a PID the toolkit
-can tune, and the optimiser cannot leave the feasible set.
+``bandwidth_fraction * reachable_bandwidth_hz(stage, integral_ratio, nonlinear_gain)`` on
+the candidate stage (its mode and delay): the rule's limit, lowered so that the nonlinear
+PID's large-error gain ``1 + nonlinear_gain`` keeps the mode gain-stabilised too. Every
+point of the search box is a PID the toolkit can tune, and the optimiser cannot leave
+the feasible set.
 
 To stay cheap the search runs 7 of the 12 sines (0.5 and 1.5 Hz at 1000, 2000 and
 10000 nm, 1 Hz at 2000 nm) and the move shortened to 1.5 mm (it still reaches the
@@ -97,6 +99,56 @@ def _bounds() -> list[tuple[float, float]]:
     return [(math.log(lo), math.log(hi)) if log else (lo, hi) for _, lo, hi, log in PARAMETERS]
 
 
+def _resonance_gain(stage: Stage, pid: PID) -> float:
+    """``max |C(j w) k_A X2/F(j w)|`` over ``w_m (1 +- 4 zeta)``, the small-signal PID."""
+    mode = stage.mode
+    band = mode.frequency * (1.0 + 4.0 * mode.damping * np.linspace(-1.0, 1.0, 161))
+    num, den = stage.force_to_position()
+    s = 2j * np.pi * band
+    loop = pid.frequency_response(band) * stage.force_constant * np.polyval(num, s)
+    return float(np.max(np.abs(loop / np.polyval(den, s))))
+
+
+def reachable_bandwidth_hz(stage: Stage, integral_ratio: float, nonlinear_gain: float) -> float:
+    """Highest crossover whose *large-error* loop keeps the mode gain-stabilised (Hz).
+
+    :meth:`PID.max_bandwidth_hz <nanostage.PID.max_bandwidth_hz>` holds the small-signal
+    PID (``g = 1``) to the rule ``|L| <= 1/2`` over the resonance; the nonlinear PID's
+    gain reaches ``1 + nonlinear_gain`` for large errors, so the search holds
+    ``(1 + nonlinear_gain) |L| <= 1/2`` as well (a describing-function gain within the
+    rule's margin), by bisection below the rule's own limit.
+
+    Parameters
+    ----------
+    stage : Stage
+        Candidate stage (its mode, delays).
+    integral_ratio : float
+        ``w_c / w_i``.
+    nonlinear_gain : float
+        ``alpha`` of the error-dependent gain.
+
+    Returns
+    -------
+    float
+        The crossover (Hz); the rule's limit for a linear PID or a stage without a mode.
+    """
+    top = PID.max_bandwidth_hz(stage, PHASE_MARGIN_DEG, integral_ratio)
+    if stage.mode is None or nonlinear_gain == 0.0:
+        return top
+
+    def ok(fc: float) -> bool:
+        pid = PID.for_stage(stage, fc, PHASE_MARGIN_DEG, integral_ratio)
+        return (1.0 + nonlinear_gain) * _resonance_gain(stage, pid) <= 0.5
+
+    if ok(top):
+        return top
+    lo, hi = 0.0, top
+    while hi - lo > 1e-9 * hi:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
 def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, fx.PidDesign]:
     """The stage and PID design of a parameter set.
 
@@ -117,7 +169,7 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
         (rounded to whole control periods).
     design : PidDesign
         The PID design (phase margin 45 deg), its crossover ``bandwidth_fraction`` times
-        :meth:`PID.max_bandwidth_hz <nanostage.PID.max_bandwidth_hz>` on ``stage``.
+        :func:`reachable_bandwidth_hz` on ``stage``.
     """
     base = Stage.default() if base is None else base
     fc = values["coulomb_per_mass"] * base.mass
@@ -135,7 +187,7 @@ def build(values: dict[str, float], base: Stage | None = None) -> tuple[Stage, f
         mode=FlexibleMode(values["mode_frequency"]),
         command_delay=round(values["command_delay"]),
     )
-    reachable = PID.max_bandwidth_hz(stage, PHASE_MARGIN_DEG, values["integral_ratio"])
+    reachable = reachable_bandwidth_hz(stage, values["integral_ratio"], values["nonlinear_gain"])
     design = fx.PidDesign(
         bandwidth_hz=values["bandwidth_fraction"] * reachable,
         integral_ratio=values["integral_ratio"],
