@@ -423,18 +423,15 @@ def load_stages(args) -> tuple:
             f"--plant control_rate must equal the --stage one ({stage.control_rate:g} Hz: "
             f"the controller runs at its own rate), got {plant.control_rate:g} Hz"
         )
-    bandwidth, options = pid_design(args) if hasattr(args, "bandwidth_hz") else (None, {})
+    bandwidth = pid_design(args)[0] if hasattr(args, "bandwidth_hz") else None
     if bandwidth is not None:
-        # the range of the design actually tuned: a preset's margin and integral ratio
-        design = (options.get("phase_margin_deg", 45.0), options.get("integral_ratio", 6.0))
-        low, high = PID.min_bandwidth_hz(stage, *design), PID.max_bandwidth_hz(stage, *design)
+        low, high = PID.min_bandwidth_hz(stage), PID.max_bandwidth_hz(stage)
         if not low <= bandwidth <= high:
             mode = getattr(stage, "mode", None)
             why = "" if mode is None else f" and its structural mode at {mode.frequency:g} Hz"
             raise UsageError(
                 f"--bandwidth-hz must be in [{low:.3g}, {high:.4g}] Hz for this --stage "
-                f"(phase margin {design[0]:g} deg, integral ratio {design[1]:g}{why}: "
-                "PID.min_bandwidth_hz .. PID.max_bandwidth_hz), "
+                f"(phase margin 45 deg{why}: PID.min_bandwidth_hz .. PID.max_bandwidth_hz), "
                 f"got {bandwidth:g}"
             )
     return stage, plant
