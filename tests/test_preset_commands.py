@@ -6,17 +6,12 @@ Each check compares the command's numbers with the same thing built directly fro
 ``presets.load`` (the PID's gains, or a run of :func:`nanostage.simulate` with that PID),
 never with a figure written here.
 
-The tests run on two presets: ``paper-calibrated`` itself, and ``rigid-calibrated``, the
-same stage and PID design without the structural mode, added to the registry here. On
-the merged branch the first cannot be used at all: ``PID.for_stage``'s structural-mode
-rule (commit be74cf0) caps the crossover on its stage at 18.5 Hz and refuses the preset's
-38.7 Hz (``tests/test_calibration.py::test_simulate_takes_the_preset...`` fails the same
-way); those cases are strict xfails, so they report when the preset is usable again.
+The preset has a structural mode, so its PID is the one ``PID.for_stage``'s mode rule
+allows (the calibration searches only such designs: docs/calibration.md).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from concurrent.futures import ThreadPoolExecutor
 
@@ -26,28 +21,13 @@ from nanostage import PID, Stage, presets, simulate
 from nanostage.cli import main
 
 PRESET = "paper-calibrated"
-RIGID = "rigid-calibrated"
-_BROKEN = pytest.mark.xfail(
-    strict=True,
-    reason="PID.for_stage's mode rule refuses paper-calibrated's 38.7 Hz crossover "
-    "(max 18.5 Hz with its 202 Hz mode): preset and rule disagree on the merged branch",
-)
 
 
-@pytest.fixture(params=[pytest.param(PRESET, marks=_BROKEN), RIGID])
-def preset(request, monkeypatch):
+@pytest.fixture
+def preset():
     """``(name, stage, pid)`` of the preset the commands are given."""
-    name = request.param
-    if name == RIGID:
-        real_names, real_load = presets.names, presets.load
-        stage, pid = real_load(PRESET)
-        rigid = dataclasses.replace(stage, mode=None)
-        monkeypatch.setattr(presets, "names", lambda: (*real_names(), RIGID))
-        monkeypatch.setattr(
-            presets, "load", lambda n: (rigid, dict(pid)) if n == RIGID else real_load(n)
-        )
-    stage, pid = presets.load(name)
-    return name, stage, pid
+    stage, pid = presets.load(PRESET)
+    return PRESET, stage, pid
 
 
 def _options(pid: dict) -> dict:
