@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 SIMULATE = ["simulate", "--duration-s", "0.5", "--observer", "kalman"]
-REPRODUCE = ["reproduce", "--workers", "2"]
+REPRODUCE = ["reproduce", "--workers", "2", "--beside", "none"]  # one stage: the time budget
 SIGNALS = (signal.SIGKILL, signal.SIGINT, signal.SIGTERM)
 EXPECTED_STATUS = {signal.SIGKILL: -9, signal.SIGINT: 130, signal.SIGTERM: 143}
 # the interpreter's own start-up (before nanostage.cli.main installs its handlers: about
@@ -63,6 +63,8 @@ def _trials(tmp_path: Path, args: list[str], n: int, seed: int) -> None:
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
         elapsed = time.perf_counter() - sent
+        # the program's messages, without the command's progress lines ("reproduce 5/56")
+        err = "".join(x for x in err.splitlines(keepends=True) if not x.startswith(args[0]))
         if "Traceback" in err:
             pytest.fail(f"trial {trial}, {sig!r}, status {proc.returncode}:\n{err}")
         if proc.returncode != 0:  # the signal landed before the run ended

@@ -137,6 +137,8 @@ def test_signal_ends_reproduce_cleanly_with_its_workers(tmp_path, sig, status):
     _, err = proc.communicate(timeout=30)
     elapsed = time.perf_counter() - sent
     assert proc.returncode == status, err
+    # the program's messages, without reproduce's progress lines ("reproduce 5/56: ...")
+    err = "".join(x for x in err.splitlines(keepends=True) if not x.startswith("reproduce "))
     assert "Traceback" not in err and err.strip().count("\n") == 0, err
     assert elapsed < 2.0, elapsed
     assert not out.exists() and list(tmp_path.iterdir()) == []
