@@ -292,6 +292,32 @@ std = 12.0
     assert all(rows["nrmse_percent"][i] > 100 for i in high_k)
 
 
+def test_interactive_plot_holds_every_stable_run_against_each_parameter(tmp_path):
+    """Issue 15: zoom, pan and hover on the sweep's results: one panel per uncertain
+    parameter, one trace per compensator, one point per stable run (its run index in the
+    hover), the values those of runs.parquet."""
+    import json
+
+    import pyarrow as pa
+
+    from nanostage.studies.sweep.interactive import runs_plot
+
+    spec = _spec(tmp_path, MINIMAL.replace("runs = 200", "runs = 3"))
+    rows = sweep.run_batch(spec, 0).rows
+    table = pa.Table.from_pydict(rows)
+    plot = runs_plot(spec, table)
+    data = json.loads(plot.spec)["data"]
+    assert len(data) == len(spec.uncertain) * len(spec.compensators)
+    assert all(trace["x"] for trace in data)  # every plant of this spread is stable
+    for trace in data:
+        mine = [i for i, c in enumerate(rows["compensator"]) if c == trace["name"]]
+        param = spec.uncertain[int(trace["xaxis"][1:] or 1) - 1][0]
+        assert trace["customdata"] == [rows["run"][i] for i in mine if rows["stable"][i]]
+        assert trace["x"] == [rows[param][i] for i in mine if rows["stable"][i]]
+        assert trace["y"] == [rows["nrmse_percent"][i] for i in mine if rows["stable"][i]]
+        assert param in trace["hovertemplate"]
+
+
 # -- on a real cluster ---------------------------------------------------------------------
 def test_results_do_not_depend_on_workers_order_or_batching(tmp_path, cluster):
     """Batches of 1 plant on 2 Dask workers (in completion order) == batches of 4 plants

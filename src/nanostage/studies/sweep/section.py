@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from ...report.html import Figure, Section, escape, params, table
+from ...report.interactive import Interactive
 from .spec import SweepSpec
 
 
@@ -12,7 +13,12 @@ def _pct(x: float | None, digits: int = 4) -> str:
     return "-" if x is None else f"{x:.{digits}g}"
 
 
-def sweep_section(spec: SweepSpec, summary: dict[str, Any], figures: tuple[Figure, ...]) -> Section:
+def sweep_section(
+    spec: SweepSpec,
+    summary: dict[str, Any],
+    figures: tuple[Figure, ...],
+    plots: tuple[Interactive, ...] = (),
+) -> Section:
     """The section: what was swept, the NRMSE percentiles per compensator, the reasons
     runs were not stable, and the figures.
 
@@ -24,6 +30,8 @@ def sweep_section(spec: SweepSpec, summary: dict[str, Any], figures: tuple[Figur
         :func:`~.analysis.summarize`'s result.
     figures : tuple of Figure
         The figures written.
+    plots : tuple of Interactive
+        Interactive plots (:func:`~.interactive.runs_plot`).
 
     Returns
     -------
@@ -73,4 +81,4 @@ def sweep_section(spec: SweepSpec, summary: dict[str, Any], figures: tuple[Figur
         reason_rows = [[(escape(r), ""), (str(n), "num")] for r, n in summary["reasons"].items()]
         parts.append("<h3>Why runs were not stable</h3>")
         parts.append(table("sweep-reasons", ["reason", "runs"], reason_rows))
-    return Section("Robustness sweep", "\n".join(parts), figures)
+    return Section("Robustness sweep", "\n".join(parts), figures, plots=plots)

@@ -23,6 +23,7 @@ from ..._version import __version__
 from ...io import atomic_write_bytes, atomic_write_text, staged_directory
 from ...report.html import Figure, write_page
 from . import analysis, figures, runner
+from .interactive import runs_plot
 from .section import sweep_section
 from .spec import SweepSpec
 from .store import BatchStore, parquet_bytes
@@ -208,7 +209,8 @@ def save(result: SweepResult, out: Path, store: BatchStore) -> Path:
         atomic_write_bytes(staged / "runs.parquet", parquet_bytes(result.table))
         atomic_write_text(staged / "summary.json", json.dumps(result.summary, indent=2) + "\n")
         figs = draw(result, staged)
-        section = sweep_section(spec, result.summary, figs)
+        plot = runs_plot(spec, result.table)
+        section = sweep_section(spec, result.summary, figs, () if plot is None else (plot,))
         write_page(staged / "report.html", TITLE, [section], meta=f"nanostage {__version__}")
         store.link_batches(staged)
     return Path(out)
