@@ -73,7 +73,7 @@ def controller_loop(code, cp, cs, pp, ps, u_max, lsb, i_max, ref, y, out):
     cout = np.zeros(ck.N_OUT)
     u = 0.0
     for k in range(ref.size):
-        u_ff = ck.step(code, cp, cs, u, y[k], cout)
+        u_ff = ck.step(code, cp, cs, u, y[k], 0.0, 0.0, cout)
         u_cmd = pk.pid_step(pp, ps, ref[k] - y[k], u_ff, u_max)
         u = min(max(_loop.quantize(u_cmd, lsb), -i_max), i_max)
         out[k] = u
