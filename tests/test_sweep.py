@@ -135,6 +135,13 @@ def test_minimal_spec_of_the_issue_parses(tmp_path):
         ("[uncertain.mass]\ndistribution = 'uniform'\nlow = '8'\nhigh = 9\n", "uncertain.mass.low"),
         ("[uncertain.measurement_delay]\ndistribution = 'normal'\nmean = 1\nstd = 1\n", "integer"),
         ("[uncertain.measurement_delay]\ndistribution = 'grid'\nvalues = [0, 1.5]\n", "values[1]"),
+        ("plant = 3\n", "plant must be a stage TOML file name or a table"),
+        ("[plant]\ncontrol_rate = 5000.0\n", "the controllers' clock"),
+        ("[plant.mode]\nfrequency = -1.0\n", "plant: mode: frequency must be in"),
+        (
+            "[uncertain.mode.frequency]\ndistribution = 'uniform'\nlow = 100\nhigh = 200\n",
+            "[plant.mode] table",
+        ),
     ],
 )
 def test_bad_specs_name_the_key(tmp_path, extra, needle):
@@ -256,8 +263,9 @@ def test_seeds_depend_on_the_plant_index_only(tmp_path):
 def test_faults_are_rows_never_the_end_of_the_sweep(tmp_path):
     """A plant the stage refuses (a negative mass drawn from an unbounded normal) is a row
     with stable False and the stage's reason; a loop with 200x the design force constant
-    is a row whose verdicts say it (limit cycle, not tracking); the other runs of the
-    batch are computed."""
+    oscillates instead of tracking (its linear loop is unstable: python-control's poles
+    below) and is a row with stable False and that reason; the other runs of the batch
+    are computed."""
     text = """
 runs = 4
 seed = 3
@@ -290,6 +298,50 @@ std = 12.0
     assert all(rows["stable"][i] and rows["tracking"][i] for i in nominal_k)
     assert all(rows["limit_cycle"][i] and rows["tracking"][i] is False for i in high_k)
     assert all(rows["nrmse_percent"][i] > 100 for i in high_k)
+    assert all(not rows["stable"][i] for i in high_k)
+    assert all(rows["reason"][i].startswith("limit cycle at") for i in high_k)
+
+
+def test_a_plant_the_controllers_do_not_know(tmp_path):
+    """``[plant.mode]`` gives every plant a structural mode the rigid nominal stage lacks;
+    ``mode.frequency`` is then a parameter. The PID is the nominal stage's (80 Hz); the
+    run on a 3 kHz mode is exactly ``simulate`` of that plant under it; at 150 Hz the
+    linear loop is unstable (python-control: a closed-loop pole outside the unit circle,
+    docs/analysis.md) and the sweep records a limit cycle near 146 Hz as the reason."""
+    from nanostage import PID, FlexibleMode, simulate
+    from nanostage.analysis.loop import _stability, loop_systems
+
+    text = """
+runs = 1
+seed = 2
+compensators = ["pid"]
+batch_size = 2
+[trajectory]
+kind = "sine"
+frequency_hz = 5
+duration_s = 0.2
+[plant.mode]
+frequency = 1000.0
+damping = 0.02
+mass_ratio = 0.2
+[uncertain.mode.frequency]
+distribution = "grid"
+values = [150.0, 3000.0]
+"""
+    spec = _spec(tmp_path, text)
+    nominal = Stage.default()
+    assert spec.stage == nominal and spec.plant.mode.frequency == 1000.0
+    rows = sweep.run_batch(spec, 0).rows
+    assert rows["mode.frequency"] == [150.0, 3000.0]
+    pid = PID.for_stage(nominal, 80.0)
+    ref, end, start = spec.trajectories[0].build(nominal.control_rate)
+    plant = nominal.replace(mode=FlexibleMode(3000.0, 0.02, 0.2))
+    direct = simulate(plant, ref, pid, None, seed=rows["noise_seed"][1], duration=end)
+    assert rows["nrmse_percent"][1] == direct.nrmse(start) and rows["stable"][1]
+    soft = nominal.replace(mode=FlexibleMode(150.0, 0.02, 0.2))
+    assert not _stability(loop_systems(soft, pid).closed_loop)[0]
+    assert not rows["stable"][0] and rows["reason"][0].startswith("limit cycle at")
+    assert abs(float(rows["reason"][0].split()[3]) - 146.0) < 5.0
 
 
 def test_interactive_plot_holds_every_stable_run_against_each_parameter(tmp_path):

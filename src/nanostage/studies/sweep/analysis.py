@@ -1,12 +1,12 @@
 """What a sweep's table says: NRMSE percentiles, unstable fractions, sensitivities.
 
 Percentiles (p50, p95, p99) and the maximum are of the NRMSE of the STABLE runs (an
-unstable run has no meaningful error); the unstable fraction beside them counts every run
-whose ``stable`` is False (diverged, saturated, or failed with a reason). Percentiles are
-``numpy.percentile`` with linear interpolation. The sensitivity of the NRMSE to a
-parameter is Spearman's rank correlation over the stable runs of one compensator on one
-trajectory (``scipy.stats.spearmanr``): +1 when the NRMSE rises monotonically with the
-parameter, whatever the shape of the dependence.
+unstable run has no meaningful error); the unstable fraction beside them counts every
+run whose ``stable`` is False (diverged, saturated, cycled without tracking, or failed
+with a reason). Percentiles are ``numpy.percentile`` with linear interpolation. The
+sensitivity of the NRMSE to a parameter is Spearman's rank correlation over the stable
+runs of one compensator on one trajectory (``scipy.stats.spearmanr``): +1 when the NRMSE
+rises monotonically with the parameter, whatever the shape of the dependence.
 """
 
 from __future__ import annotations

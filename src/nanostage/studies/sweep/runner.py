@@ -167,7 +167,7 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
     first = not _RAN_BEFORE
     _RAN_BEFORE = True
     t0 = time.perf_counter()
-    nominal = spec.stage
+    base = spec.plant_base
     controllers, references = _prepared(spec)
     rows: dict[str, list[Any]] = {c: [] for c in columns(spec)}
     timings: list[float] = []
@@ -176,7 +176,7 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
         values = sampling.plant_values(spec, p)
         seed = sampling.noise_seed(spec.seed, p)
         try:
-            plant = parameters.apply(nominal, values)
+            plant = parameters.apply(base, values)
             invalid = ""
         except ValueError as exc:
             plant, invalid = None, f"invalid plant: {exc}"
@@ -234,12 +234,19 @@ def _run(plant, ref, end, start, pid, comp, seed) -> dict[str, Any]:
     """One closed-loop run's metrics over its window; an exception becomes the reason."""
     try:
         result = simulate(plant, ref, pid, comp, seed=seed, duration=end, metric_start=start)
+        stable, reason = bool(result.stable), result.reason
+        if stable and result.limit_cycle and result.tracking is False:
+            # bounded only by a nonlinearity (current limit, DAC, friction): the loop
+            # oscillates instead of following the reference, as a loop unstable at small
+            # signal does (a 150 Hz mode under the 80 Hz PID, docs/analysis.md)
+            hz = result.verdicts(start).limit_cycle_hz
+            stable, reason = False, f"limit cycle at {hz:.4g} Hz, not tracking"
         return {
             "nrmse_percent": _finite(result.nrmse(start)),
             "rms_error_nm": _finite(result.rms_error(start) * 1e9),
             "peak_error_nm": _finite(result.peak_error(start) * 1e9),
-            "stable": bool(result.stable),
-            "reason": result.reason,
+            "stable": stable,
+            "reason": reason,
             "limit_cycle": bool(result.limit_cycle),
             "tracking": result.tracking,
         }
@@ -278,7 +285,7 @@ def rerun(spec: SweepSpec, run: int):
     )
     ref, end, start = spec.trajectories[ti].build(nominal.control_rate)
     try:
-        plant = parameters.apply(nominal, sampling.plant_values(spec, p))
+        plant = parameters.apply(spec.plant_base, sampling.plant_values(spec, p))
     except ValueError:
         return None, start
     seed = sampling.noise_seed(spec.seed, p)

@@ -51,12 +51,17 @@ def sweep_section(
     ]
     if spec.preset is not None:
         items.insert(1, ("nominal stage", f"preset {spec.preset} (stage and PID design)"))
+    if spec.plant is not None:
+        nominal, plant = spec.stage.to_dict(), spec.plant.to_dict()
+        changed = [k for k in plant if plant[k] != nominal.get(k)] or ["nothing"]
+        items.append(("plants' base", "the nominal stage with changed: " + ", ".join(changed)))
     items += [(f"uncertain {n}", d.describe()) for n, d in spec.uncertain]
     parts = [
         "<p>Every sampled plant is run with every compensator on every trajectory; the "
         "controllers (PID and compensators) are designed on the nominal stage only. "
         "Percentiles are of the NRMSE (paper eq. 8) of the stable runs; the unstable "
-        "fraction counts every run that diverged, saturated or failed.</p>",
+        "fraction counts every run that diverged, saturated, cycled without tracking "
+        "or failed.</p>",
         params(items),
     ]
     header = ["trajectory", "compensator", "runs", "unstable", "p50 %", "p95 %", "p99 %", "max %"]

@@ -7,6 +7,12 @@ Layout (``docs/sweeps.md`` documents every key; ``examples/09_sweep.toml`` is on
     compensators = ["pid", "kalman"]
     stage = "stage.toml"        # optional: the nominal stage (default Stage.default())
     # or: preset = "paper-calibrated"  (a named stage with its PID design, not both)
+    plant = "plant.toml"        # optional: the plants' base (default: the nominal stage)
+    # or a [plant] table of changes to the nominal stage, e.g. an unmodelled mode:
+    # [plant.mode]
+    # frequency = 400.0
+    # damping = 0.02
+    # mass_ratio = 0.2
     [trajectory]                # or [[trajectories]] for several
     kind = "sine"
     amplitude_nm = 2000
@@ -59,6 +65,7 @@ TOP_KEYS = (
     "uncertain",
     "stage",
     "preset",
+    "plant",
     "observer_config",
     "bandwidth_hz",
     "batch_size",
@@ -192,8 +199,7 @@ class SweepSpec:
     uncertain : tuple of (str, Distribution)
         Parameter name and spread, in the spec's order.
     stage : Stage
-        The nominal stage: every controller is designed on it; the plants are it with
-        the sampled parameters set.
+        The nominal stage: every controller is designed on it.
     bandwidth_hz : float
         PID crossover (Hz).
     pid_options : tuple of (str, float)
@@ -202,6 +208,10 @@ class SweepSpec:
         without one.
     preset : str, optional
         The preset (:mod:`nanostage.presets`) the nominal stage and PID design come from.
+    plant : Stage, optional
+        The plants' base: the sampled parameters are set on it (:attr:`plant_base`). None
+        (the default) is the nominal stage itself; a stage apart from it is a plant the
+        controllers do not know (an unmodelled mode, a delay, other friction).
     observer : ObserverConfig
         Observer tuning with constant R.
     adaptive : ObserverConfig
@@ -223,11 +233,17 @@ class SweepSpec:
     bandwidth_hz: float = DEFAULT_BANDWIDTH_HZ
     pid_options: tuple[tuple[str, float], ...] = ()
     preset: str | None = None
+    plant: Stage | None = None
     observer: ObserverConfig = field(default_factory=ObserverConfig.paper)
     adaptive: ObserverConfig = field(default_factory=lambda: ObserverConfig.paper(True))
     batch_size: int = 1
     worst_cases: int = 3
     source: str = "spec"
+
+    @property
+    def plant_base(self) -> Stage:
+        """The stage the sampled parameters are set on: :attr:`plant`, else the nominal."""
+        return self.stage if self.plant is None else self.plant
 
     @property
     def grid(self) -> tuple[tuple[str, Distribution], ...]:
@@ -292,6 +308,8 @@ class SweepSpec:
             ],
             "uncertain": {n: d.to_dict() for n, d in self.uncertain},
             "stage": self.stage.to_dict(),
+            # only when given: the hash of a spec without a plant key is unchanged
+            **({} if self.plant is None else {"plant": self.plant.to_dict()}),
             "bandwidth_hz": self.bandwidth_hz,
             "pid_options": dict(self.pid_options),
             "observer": self.observer.to_dict(),
@@ -516,6 +534,8 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
         stage = Stage.from_dict(stage_value, source="stage")
     else:
         stage = Stage.from_toml(_relative(base, "stage", stage_value))
+    plant = _plant(data.get("plant"), stage, base)
+    plant_base = stage if plant is None else plant
     oc = data.get("observer_config")
     observer, adaptive = _observer_configs(
         None if oc is None else _relative(base, "observer_config", oc)
@@ -568,12 +588,18 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
     for name, entry in _flatten(table):
         key = f"uncertain.{name}"
         try:
-            nominal = parameters.nominal_value(stage, name)
+            nominal = parameters.nominal_value(plant_base, name)
         except ValueError as exc:
-            raise ValueError(f"{key}: {exc}") from None
+            hint = (
+                f" (the plants get a {name.split('.')[0]} the nominal stage lacks with a "
+                f"[plant.{name.split('.')[0]}] table)"
+                if "." in name and plant is None
+                else ""
+            )
+            raise ValueError(f"{key}: {exc}{hint}") from None
         integer = isinstance(nominal, int) and name not in parameters.DERIVED
         dist = distributions.parse(key, entry, integer)
-        _check_bounds(key, stage, name, dist)
+        _check_bounds(key, plant_base, name, dist)
         uncertain.append((name, dist))
     spec = SweepSpec(
         runs=runs,
@@ -585,6 +611,7 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
         bandwidth_hz=bandwidth,
         pid_options=tuple(pid_options.items()),
         preset=preset,
+        plant=plant,
         observer=observer,
         adaptive=adaptive,
         source=source,
@@ -600,6 +627,38 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
     from dataclasses import replace
 
     return replace(spec, batch_size=batch, worst_cases=worst)
+
+
+def _plant(value: Any, stage: Stage, base: Path | None) -> Stage | None:
+    """The ``plant`` key: a stage TOML file, or a table of changes to the nominal stage
+    (a nested table such as ``[plant.mode]`` or ``[plant.friction]`` changes the nominal's
+    table key by key; one naming another friction ``model`` replaces it whole)."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        plant = Stage.from_toml(_relative(base, "plant", value))
+    elif isinstance(value, dict) and value:
+        merged = stage.to_dict()
+        for key, change in value.items():
+            own = merged.get(key)
+            if (
+                isinstance(change, dict)
+                and isinstance(own, dict)
+                and change.get("model", own.get("model")) == own.get("model")
+            ):
+                change = {**own, **change}
+            merged[key] = change
+        plant = Stage.from_dict(merged, source="plant")
+    else:
+        raise ValueError(
+            f"plant must be a stage TOML file name or a table of stage fields, got {value!r}"
+        )
+    if plant.control_rate != stage.control_rate:
+        raise ValueError(
+            f"plant: control_rate must equal the nominal stage's {stage.control_rate:g} Hz "
+            f"(the controllers' clock), got {plant.control_rate:g}"
+        )
+    return plant
 
 
 def _flatten(table: dict, prefix: str = "") -> list[tuple[str, Any]]:
