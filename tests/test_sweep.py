@@ -344,6 +344,51 @@ values = [150.0, 3000.0]
     assert abs(float(rows["reason"][0].split()[3]) - 146.0) < 5.0
 
 
+def test_margins_are_each_plants_linear_loop_under_the_nominal_design(tmp_path):
+    """``margins = true``: per run, python-control's analysis of the PLANT's linear loop
+    under the controllers designed on the nominal stage (nanostage.analysis.analyze_loop,
+    checked against the simulated loop in tests/test_analysis.py). The nominal plant
+    has the nominal loop's margins; 200x the force constant is a linearly unstable loop
+    (disk margin 0), which the simulation finds too (agreement 1); the summary is the
+    rows' statistics."""
+    from nanostage import PID
+    from nanostage.analysis import analyze_loop
+
+    text = """
+runs = 1
+seed = 4
+compensators = ["pid"]
+margins = true
+batch_size = 2
+[trajectory]
+kind = "sine"
+frequency_hz = 5
+duration_s = 0.1
+[uncertain.force_constant]
+distribution = "grid"
+values = [10.0, 2000.0]
+"""
+    spec = _spec(tmp_path, text)
+    rows = sweep.run_batch(spec, 0).rows
+    nominal = analyze_loop(Stage.default(), PID.for_stage(Stage.default(), 80.0))
+    assert rows["linear_stable"] == [True, False]
+    assert rows["disk_margin"][0] == nominal.disk_margin
+    assert rows["phase_margin_deg"][0] == nominal.phase_margin_deg
+    assert rows["disk_margin"][1] == 0.0 and math.isnan(rows["peak_sensitivity"][1])
+    assert rows["stable"] == [True, False]
+    import pyarrow as pa
+
+    from nanostage.studies.sweep.analysis import summarize
+
+    table = pa.table({k: rows[k] for k in sweep.runner.columns(spec)})
+    m = summarize(table, spec)["margins"]["pid"]
+    assert m["plants"] == 2 and m["linear_unstable_fraction"] == 0.5
+    assert m["min_disk_margin"] == 0.0 and m["agreement"] == 1.0
+    assert m["max_peak_sensitivity"] == rows["peak_sensitivity"][0]
+    with pytest.raises(ValueError, match="margins must be true or false, got 'yes'"):
+        _spec(tmp_path, text.replace("margins = true", "margins = 'yes'"))
+
+
 def test_interactive_plot_holds_every_stable_run_against_each_parameter(tmp_path):
     """Issue 15: zoom, pan and hover on the sweep's results: one panel per uncertain
     parameter, one trace per compensator, one point per stable run (its run index in the

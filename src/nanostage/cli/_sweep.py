@@ -100,16 +100,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         f"{'compensator':<18} {'runs':>7} {'unstable':>9} "
         f"{'p50 %':>9} {'p95 %':>9} {'p99 %':>9} {'max %':>9}"
     )
+
+    def f(x):
+        return "-" if x is None else f"{x:.4g}"
+
     for name, s in result.summary["compensators"].items():
-
-        def f(x):
-            return "-" if x is None else f"{x:.4g}"
-
         print(
             f"{name:<18} {s['runs']:>7} {100 * s['unstable_fraction']:>8.2f}% "
             f"{f(s['p50_nrmse_percent']):>9} {f(s['p95_nrmse_percent']):>9} "
             f"{f(s['p99_nrmse_percent']):>9} {f(s['max_nrmse_percent']):>9}"
         )
+    if "margins" in result.summary:
+        print(f"{'loop margins':<18} {'plants':>7} {'unstable':>9} {'min disk':>9} {'p5 disk':>9}")
+        for name, m in result.summary["margins"].items():
+            frac = m["linear_unstable_fraction"]
+            print(
+                f"{name:<18} {m['plants']:>7} "
+                f"{'-' if frac is None else f'{100 * frac:.2f}%':>9} "
+                f"{f(m['min_disk_margin']):>9} {f(m['p5_disk_margin']):>9}"
+            )
     resumed = spec.batches - result.batches_run
     print(
         f"wrote {args.out}/runs.parquet, summary.json, report.html and figures "

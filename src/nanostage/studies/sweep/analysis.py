@@ -7,6 +7,12 @@ with a reason). Percentiles are ``numpy.percentile`` with linear interpolation. 
 sensitivity of the NRMSE to a parameter is Spearman's rank correlation over the stable
 runs of one compensator on one trajectory (``scipy.stats.spearmanr``): +1 when the NRMSE
 rises monotonically with the parameter, whatever the shape of the dependence.
+
+With ``margins``, the loop margins are summarised per compensator over the plants (one
+row per plant: the first trajectory's): the fraction whose linear loop is unstable, the
+minimum, 5th percentile and median of the disk margin (0 for an unstable loop), the
+largest peak of ``|S|`` of the stable loops, and how often the linear verdict and the
+simulated one (``stable``, every trajectory) agree.
 """
 
 from __future__ import annotations
@@ -40,6 +46,30 @@ def _stats(nrmse: np.ndarray, stable: np.ndarray, cycle: np.ndarray) -> dict[str
     return out
 
 
+def margin_stats(table, mask: np.ndarray, first: np.ndarray) -> dict[str, Any]:
+    """The loop-margin summary of one compensator's rows ``mask`` (``first``: the rows of
+    the first trajectory, one per plant)."""
+    lin = np.asarray(table.column("linear_stable").to_pylist(), dtype=object)
+    disk = np.asarray(table.column("disk_margin").to_numpy(zero_copy_only=False), dtype=float)
+    peak = np.asarray(table.column("peak_sensitivity").to_numpy(zero_copy_only=False), dtype=float)
+    stable = np.asarray(table.column("stable").to_numpy(zero_copy_only=False), dtype=bool)
+    known = np.array([v is not None for v in lin], dtype=bool)
+    lin_ok = np.array([bool(v) for v in lin], dtype=bool)
+    plants = mask & first & known
+    d = disk[plants & np.isfinite(disk)]
+    pk = peak[plants & lin_ok & np.isfinite(peak)]
+    both = mask & known
+    return {
+        "plants": int(plants.sum()),
+        "linear_unstable_fraction": float(np.mean(~lin_ok[plants])) if plants.any() else None,
+        "min_disk_margin": _num(float(d.min())) if d.size else None,
+        "p5_disk_margin": _num(float(np.percentile(d, 5))) if d.size else None,
+        "p50_disk_margin": _num(float(np.percentile(d, 50))) if d.size else None,
+        "max_peak_sensitivity": _num(float(pk.max())) if pk.size else None,
+        "agreement": float(np.mean(lin_ok[both] == stable[both])) if both.any() else None,
+    }
+
+
 def summarize(table, spec: SweepSpec) -> dict[str, Any]:
     """The ``summary.json`` of a sweep.
 
@@ -57,7 +87,8 @@ def summarize(table, spec: SweepSpec) -> dict[str, Any]:
         unstable fraction, p50/p95/p99/max NRMSE), ``by_trajectory`` (the same per
         trajectory and compensator), ``sensitivity`` (Spearman's rho per trajectory,
         compensator and parameter), ``reasons`` (count of each reason a run is not
-        stable), the sweep's size, seed and spec hash.
+        stable), with ``margins`` the loop margins per compensator
+        (:func:`margin_stats`), the sweep's size, seed and spec hash.
     """
     cols = {
         c: np.asarray(table.column(c).to_numpy(zero_copy_only=False))
@@ -97,6 +128,9 @@ def summarize(table, spec: SweepSpec) -> dict[str, Any]:
             mask = (comp == c) & (traj == t.name)
             summary["by_trajectory"][t.name][c] = _stats(nrmse[mask], stable[mask], cycle[mask])
             summary["sensitivity"][t.name][c] = sensitivity(table, spec, mask)
+    if spec.margins:
+        first = traj == spec.trajectories[0].name
+        summary["margins"] = {c: margin_stats(table, comp == c, first) for c in spec.compensators}
     return summary
 
 

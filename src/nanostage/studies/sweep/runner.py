@@ -6,6 +6,11 @@ its index (:mod:`.sampling`), and records every run as a row; a run that raises,
 plant whose sampled values the stage refuses, is a row with ``stable = False`` and the
 reason: a fault never stops the batch. Row ``run`` of plant ``p``, trajectory ``t``,
 compensator ``c`` is ``(p * trajectories + t) * compensators + c``.
+
+With ``margins = true`` each plant's linear loop under each compensator is analysed too
+(:func:`nanostage.analysis.analyze_loop` on the plant, the controllers the nominal
+stage's, friction left out as in ``nanostage analyze``): the :data:`MARGINS` columns,
+the same on every trajectory of the plant.
 """
 
 from __future__ import annotations
@@ -30,6 +35,14 @@ METRICS = (
     "reason",
     "limit_cycle",
     "tracking",
+)
+#: the loop-analysis columns of a sweep with ``margins = true``
+MARGINS = (
+    "linear_stable",
+    "disk_margin",
+    "gain_margin_db",
+    "phase_margin_deg",
+    "peak_sensitivity",
 )
 
 
@@ -76,8 +89,8 @@ def columns(spec: SweepSpec) -> list[str]:
     Returns
     -------
     list of str
-        ``run, plant, trajectory, compensator``, the parameters, ``noise_seed`` and
-        :data:`METRICS`.
+        ``run, plant, trajectory, compensator``, the parameters, ``noise_seed``,
+        :data:`METRICS` and, with ``margins``, :data:`MARGINS`.
     """
     return [
         "run",
@@ -87,6 +100,7 @@ def columns(spec: SweepSpec) -> list[str]:
         *(n for n, _ in spec.uncertain),
         "noise_seed",
         *METRICS,
+        *(MARGINS if spec.margins else ()),
     ]
 
 
@@ -180,6 +194,7 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
             invalid = ""
         except ValueError as exc:
             plant, invalid = None, f"invalid plant: {exc}"
+        margins = [_margins(plant, pid, comp) for pid, comp in controllers] if spec.margins else []
         for ti, (traj, (ref, end, start)) in enumerate(
             zip(spec.trajectories, references, strict=True)
         ):
@@ -202,6 +217,9 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
                 timings.append(time.perf_counter() - t1)
                 for key in METRICS:
                     rows[key].append(metrics[key])
+                if margins:
+                    for key, value in margins[ci].items():
+                        rows[key].append(value)
     return BatchResult(
         batch=batch,
         rows=rows,
@@ -223,6 +241,27 @@ def _failed(reason: str) -> dict[str, Any]:
         "reason": reason,
         "limit_cycle": False,
         "tracking": None,
+    }
+
+
+def _margins(plant, pid, comp) -> dict[str, Any]:
+    """The :data:`MARGINS` of the plant's linear loop (NaN and None for no plant)."""
+    none = {"linear_stable": None, **{k: math.nan for k in MARGINS[1:]}}
+    if plant is None:
+        return none
+    from ...analysis import analyze_loop
+
+    try:
+        a = analyze_loop(plant, pid, comp)
+    except Exception:  # a fault is a row, never the end of a sweep
+        return none
+    return {
+        "linear_stable": bool(a.stable),
+        "disk_margin": _finite(a.disk_margin),
+        "gain_margin_db": _finite(a.gain_margin_db),
+        "phase_margin_deg": _finite(a.phase_margin_deg),
+        # the peak of |S| of an unstable loop is not a figure of it
+        "peak_sensitivity": _finite(a.peak_sensitivity) if a.stable else math.nan,
     }
 
 

@@ -9,6 +9,10 @@ from ...report.interactive import Interactive
 from .spec import SweepSpec
 
 
+def _num(x: float | None) -> str:
+    return "-" if x is None else f"{x:.3g}"
+
+
 def _pct(x: float | None, digits: int = 4) -> str:
     return "-" if x is None else f"{x:.{digits}g}"
 
@@ -82,6 +86,30 @@ def sweep_section(
                 ]
             )
     parts.append(table("sweep-summary", header, rows))
+    if "margins" in summary:
+        parts.append(
+            "<h3>Loop margins over the plants</h3><p>Each plant's linear loop under each "
+            "compensator (python-control, friction left out, as <code>nanostage "
+            "analyze</code>; docs/analysis.md): the disk margin is 0 for an unstable loop; "
+            "agreement is how often the linear verdict and the simulated one coincide.</p>"
+        )
+        header = ["compensator", "plants", "linear unstable", "min disk", "p5 disk"]
+        header += ["p50 disk", "max |S|", "agreement"]
+        rows_m = []
+        for c, m in summary["margins"].items():
+            frac, agree = m["linear_unstable_fraction"], m["agreement"]
+            rows_m.append(
+                [
+                    (escape(c), ""),
+                    (str(m["plants"]), "num"),
+                    ("-" if frac is None else f"{100 * frac:.2f} %", "num"),
+                    *((_pct(m[k], 3), "num") for k in ("min_disk_margin", "p5_disk_margin")),
+                    (_pct(m["p50_disk_margin"], 3), "num"),
+                    (_pct(m["max_peak_sensitivity"], 3), "num"),
+                    ("-" if agree is None else f"{100 * agree:.1f} %", "num"),
+                ]
+            )
+        parts.append(table("sweep-margins", header, rows_m))
     if summary["reasons"]:
         reason_rows = [[(escape(r), ""), (str(n), "num")] for r, n in summary["reasons"].items()]
         parts.append("<h3>Why runs were not stable</h3>")

@@ -70,6 +70,7 @@ TOP_KEYS = (
     "bandwidth_hz",
     "batch_size",
     "worst_cases",
+    "margins",
 )
 MAX_RUNS = 1_000_000
 #: most closed-loop runs of one sweep (plants x compensators x trajectories)
@@ -220,6 +221,10 @@ class SweepSpec:
         Plants per task (each runs every compensator and trajectory).
     worst_cases : int
         Worst runs per compensator whose traces the report shows.
+    margins : bool
+        Also analyse each plant's linear loop under each compensator (python-control,
+        :func:`nanostage.analysis.analyze_loop`): stability, disk, gain and phase margins
+        and the peak of ``|S|`` per run. About 0.5 s per plant and compensator.
     source : str
         Where the spec came from.
     """
@@ -238,6 +243,7 @@ class SweepSpec:
     adaptive: ObserverConfig = field(default_factory=lambda: ObserverConfig.paper(True))
     batch_size: int = 1
     worst_cases: int = 3
+    margins: bool = False
     source: str = "spec"
 
     @property
@@ -315,6 +321,8 @@ class SweepSpec:
             "observer": self.observer.to_dict(),
             "adaptive": self.adaptive.to_dict(),
             "batch_size": self.batch_size,
+            # only when asked: the hash of a spec without margins is unchanged
+            **({"margins": True} if self.margins else {}),
         }
 
     def digest(self) -> str:
@@ -624,9 +632,12 @@ def _from_dict(data: dict[str, Any], source: str, base: Path | None) -> SweepSpe
     default = default_batch_size(spec.plants, spec.runs_per_plant)
     batch = check.integer("batch_size", data.get("batch_size", default), 1, MAX_RUNS)
     worst = check.integer("worst_cases", data.get("worst_cases", 3), 0, 20)
+    margins = data.get("margins", False)
+    if not isinstance(margins, bool):
+        raise ValueError(f"margins must be true or false, got {margins!r}")
     from dataclasses import replace
 
-    return replace(spec, batch_size=batch, worst_cases=worst)
+    return replace(spec, batch_size=batch, worst_cases=worst, margins=margins)
 
 
 def _plant(value: Any, stage: Stage, base: Path | None) -> Stage | None:

@@ -84,6 +84,11 @@ def schema(spec: SweepSpec):
         "reason": pa.string(),
         "limit_cycle": pa.bool_(),
         "tracking": pa.bool_(),
+        "linear_stable": pa.bool_(),
+        "disk_margin": pa.float64(),
+        "gain_margin_db": pa.float64(),
+        "phase_margin_deg": pa.float64(),
+        "peak_sensitivity": pa.float64(),
     }
     for name, dist in spec.uncertain:
         types[name] = pa.int64() if dist.integer else pa.float64()
