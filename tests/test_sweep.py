@@ -468,6 +468,38 @@ def test_results_do_not_depend_on_workers_order_or_batching(tmp_path, cluster):
     assert again.batches_run == 0 and again.table.equals(res.table)
 
 
+def test_a_worker_killed_mid_sweep_is_retried_by_dask(tmp_path, cluster):
+    """Issue 12: "a worker lost mid-sweep is retried by Dask". After the first batch is
+    in, one worker process that holds tasks (``Client.processing()``) is SIGKILLed; its
+    nanny starts a new one, the scheduler runs the lost tasks again (Dask's
+    ``allowed-failures``), and the sweep ends with every batch and the rows of the same
+    batches run in this process."""
+    spec = _spec(tmp_path, SMALL.format(runs=5, batch=1).replace("0.2", "0.6"), "kill.toml")
+    killed: list[int] = []
+
+    def kill_a_busy_worker(done: int, total: int) -> None:
+        if killed or done == 0:
+            return
+        busy = [w for w, tasks in cluster.processing().items() if tasks]
+        if busy:
+            pid = cluster.run(os.getpid, workers=busy[:1])[busy[0]]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    res = sweep.run_sweep(
+        spec, tmp_path / "out", executor=cluster.get_executor(), progress=kill_a_busy_worker
+    )
+    assert killed, "a worker held tasks when the first batch came back"
+    assert res.batches_run == spec.batches == 10
+    local = [sweep.run_batch(spec, b) for b in range(spec.batches)]
+    expected = [v for b in local for v in b.rows["nrmse_percent"]]
+    got = res.table.column("nrmse_percent").to_pylist()
+    assert len(got) == len(expected) and all(
+        a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(got, expected, strict=True)
+    )
+    cluster.wait_for_workers(2, timeout=60)
+
+
 def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):
     """The CLI (on the cluster's scheduler, --scheduler) is SIGKILLed after some batches
     landed; the same command finishes the rest; runs.parquet is byte for byte the one of
