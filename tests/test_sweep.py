@@ -135,6 +135,13 @@ def test_minimal_spec_of_the_issue_parses(tmp_path):
         ("[uncertain.mass]\ndistribution = 'uniform'\nlow = '8'\nhigh = 9\n", "uncertain.mass.low"),
         ("[uncertain.measurement_delay]\ndistribution = 'normal'\nmean = 1\nstd = 1\n", "integer"),
         ("[uncertain.measurement_delay]\ndistribution = 'grid'\nvalues = [0, 1.5]\n", "values[1]"),
+        ("plant = 3\n", "plant must be a stage TOML file name or a table"),
+        ("[plant]\ncontrol_rate = 5000.0\n", "the controllers' clock"),
+        ("[plant.mode]\nfrequency = -1.0\n", "plant: mode: frequency must be in"),
+        (
+            "[uncertain.mode.frequency]\ndistribution = 'uniform'\nlow = 100\nhigh = 200\n",
+            "[plant.mode] table",
+        ),
     ],
 )
 def test_bad_specs_name_the_key(tmp_path, extra, needle):
@@ -256,8 +263,9 @@ def test_seeds_depend_on_the_plant_index_only(tmp_path):
 def test_faults_are_rows_never_the_end_of_the_sweep(tmp_path):
     """A plant the stage refuses (a negative mass drawn from an unbounded normal) is a row
     with stable False and the stage's reason; a loop with 200x the design force constant
-    is a row whose verdicts say it (limit cycle, not tracking); the other runs of the
-    batch are computed."""
+    oscillates instead of tracking (its linear loop is unstable: python-control's poles
+    below) and is a row with stable False and that reason; the other runs of the batch
+    are computed."""
     text = """
 runs = 4
 seed = 3
@@ -290,6 +298,95 @@ std = 12.0
     assert all(rows["stable"][i] and rows["tracking"][i] for i in nominal_k)
     assert all(rows["limit_cycle"][i] and rows["tracking"][i] is False for i in high_k)
     assert all(rows["nrmse_percent"][i] > 100 for i in high_k)
+    assert all(not rows["stable"][i] for i in high_k)
+    assert all(rows["reason"][i].startswith("limit cycle at") for i in high_k)
+
+
+def test_a_plant_the_controllers_do_not_know(tmp_path):
+    """``[plant.mode]`` gives every plant a structural mode the rigid nominal stage lacks;
+    ``mode.frequency`` is then a parameter. The PID is the nominal stage's (80 Hz); the
+    run on a 3 kHz mode is exactly ``simulate`` of that plant under it; at 150 Hz the
+    linear loop is unstable (python-control: a closed-loop pole outside the unit circle,
+    docs/analysis.md) and the sweep records a limit cycle near 146 Hz as the reason."""
+    from nanostage import PID, FlexibleMode, simulate
+    from nanostage.analysis.loop import _stability, loop_systems
+
+    text = """
+runs = 1
+seed = 2
+compensators = ["pid"]
+batch_size = 2
+[trajectory]
+kind = "sine"
+frequency_hz = 5
+duration_s = 0.2
+[plant.mode]
+frequency = 1000.0
+damping = 0.02
+mass_ratio = 0.2
+[uncertain.mode.frequency]
+distribution = "grid"
+values = [150.0, 3000.0]
+"""
+    spec = _spec(tmp_path, text)
+    nominal = Stage.default()
+    assert spec.stage == nominal and spec.plant.mode.frequency == 1000.0
+    rows = sweep.run_batch(spec, 0).rows
+    assert rows["mode.frequency"] == [150.0, 3000.0]
+    pid = PID.for_stage(nominal, 80.0)
+    ref, end, start = spec.trajectories[0].build(nominal.control_rate)
+    plant = nominal.replace(mode=FlexibleMode(3000.0, 0.02, 0.2))
+    direct = simulate(plant, ref, pid, None, seed=rows["noise_seed"][1], duration=end)
+    assert rows["nrmse_percent"][1] == direct.nrmse(start) and rows["stable"][1]
+    soft = nominal.replace(mode=FlexibleMode(150.0, 0.02, 0.2))
+    assert not _stability(loop_systems(soft, pid).closed_loop)[0]
+    assert not rows["stable"][0] and rows["reason"][0].startswith("limit cycle at")
+    assert abs(float(rows["reason"][0].split()[3]) - 146.0) < 5.0
+
+
+def test_margins_are_each_plants_linear_loop_under_the_nominal_design(tmp_path):
+    """``margins = true``: per run, python-control's analysis of the PLANT's linear loop
+    under the controllers designed on the nominal stage (nanostage.analysis.analyze_loop,
+    checked against the simulated loop in tests/test_analysis.py). The nominal plant
+    has the nominal loop's margins; 200x the force constant is a linearly unstable loop
+    (disk margin 0), which the simulation finds too (agreement 1); the summary is the
+    rows' statistics."""
+    from nanostage import PID
+    from nanostage.analysis import analyze_loop
+
+    text = """
+runs = 1
+seed = 4
+compensators = ["pid"]
+margins = true
+batch_size = 2
+[trajectory]
+kind = "sine"
+frequency_hz = 5
+duration_s = 0.1
+[uncertain.force_constant]
+distribution = "grid"
+values = [10.0, 2000.0]
+"""
+    spec = _spec(tmp_path, text)
+    rows = sweep.run_batch(spec, 0).rows
+    nominal = analyze_loop(Stage.default(), PID.for_stage(Stage.default(), 80.0))
+    assert rows["linear_stable"] == [True, False]
+    assert rows["disk_margin"][0] == nominal.disk_margin
+    assert rows["phase_margin_deg"][0] == nominal.phase_margin_deg
+    assert rows["disk_margin"][1] == 0.0 and math.isnan(rows["peak_sensitivity"][1])
+    assert rows["stable"] == [True, False]
+    import pyarrow as pa
+
+    from nanostage.studies.sweep.analysis import summarize
+
+    table = pa.table({k: rows[k] for k in sweep.runner.columns(spec)})
+    m = summarize(table, spec)["margins"]["pid"]
+    assert m["plants"] == 2 and m["linear_unstable_fraction"] == 0.5
+    assert m["min_disk_margin"] == 0.0 and m["agreement"] == 1.0
+    assert m["max_peak_sensitivity"] == rows["peak_sensitivity"][0]
+    with pytest.raises(ValueError, match="margins must be true or false, got 'yes'"):
+        _spec(tmp_path, text.replace("margins = true", "margins = 'yes'"))
 
 
 def test_interactive_plot_holds_every_stable_run_against_each_parameter(tmp_path):
@@ -369,6 +466,38 @@ def test_results_do_not_depend_on_workers_order_or_batching(tmp_path, cluster):
     # the same spec into the published folder: every batch is found, nothing runs
     again = sweep.run_sweep(one, out, executor=ThreadPoolExecutor(1))
     assert again.batches_run == 0 and again.table.equals(res.table)
+
+
+def test_a_worker_killed_mid_sweep_is_retried_by_dask(tmp_path, cluster):
+    """Issue 12: "a worker lost mid-sweep is retried by Dask". After the first batch is
+    in, one worker process that holds tasks (``Client.processing()``) is SIGKILLed; its
+    nanny starts a new one, the scheduler runs the lost tasks again (Dask's
+    ``allowed-failures``), and the sweep ends with every batch and the rows of the same
+    batches run in this process."""
+    spec = _spec(tmp_path, SMALL.format(runs=5, batch=1).replace("0.2", "0.6"), "kill.toml")
+    killed: list[int] = []
+
+    def kill_a_busy_worker(done: int, total: int) -> None:
+        if killed or done == 0:
+            return
+        busy = [w for w, tasks in cluster.processing().items() if tasks]
+        if busy:
+            pid = cluster.run(os.getpid, workers=busy[:1])[busy[0]]
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    res = sweep.run_sweep(
+        spec, tmp_path / "out", executor=cluster.get_executor(), progress=kill_a_busy_worker
+    )
+    assert killed, "a worker held tasks when the first batch came back"
+    assert res.batches_run == spec.batches == 10
+    local = [sweep.run_batch(spec, b) for b in range(spec.batches)]
+    expected = [v for b in local for v in b.rows["nrmse_percent"]]
+    got = res.table.column("nrmse_percent").to_pylist()
+    assert len(got) == len(expected) and all(
+        a == b or (math.isnan(a) and math.isnan(b)) for a, b in zip(got, expected, strict=True)
+    )
+    cluster.wait_for_workers(2, timeout=60)
 
 
 def test_sigkill_and_resume_gives_the_same_runs_parquet(tmp_path, cluster):

@@ -6,6 +6,11 @@ its index (:mod:`.sampling`), and records every run as a row; a run that raises,
 plant whose sampled values the stage refuses, is a row with ``stable = False`` and the
 reason: a fault never stops the batch. Row ``run`` of plant ``p``, trajectory ``t``,
 compensator ``c`` is ``(p * trajectories + t) * compensators + c``.
+
+With ``margins = true`` each plant's linear loop under each compensator is analysed too
+(:func:`nanostage.analysis.analyze_loop` on the plant, the controllers the nominal
+stage's, friction left out as in ``nanostage analyze``): the :data:`MARGINS` columns,
+the same on every trajectory of the plant.
 """
 
 from __future__ import annotations
@@ -30,6 +35,14 @@ METRICS = (
     "reason",
     "limit_cycle",
     "tracking",
+)
+#: the loop-analysis columns of a sweep with ``margins = true``
+MARGINS = (
+    "linear_stable",
+    "disk_margin",
+    "gain_margin_db",
+    "phase_margin_deg",
+    "peak_sensitivity",
 )
 
 
@@ -76,8 +89,8 @@ def columns(spec: SweepSpec) -> list[str]:
     Returns
     -------
     list of str
-        ``run, plant, trajectory, compensator``, the parameters, ``noise_seed`` and
-        :data:`METRICS`.
+        ``run, plant, trajectory, compensator``, the parameters, ``noise_seed``,
+        :data:`METRICS` and, with ``margins``, :data:`MARGINS`.
     """
     return [
         "run",
@@ -87,6 +100,7 @@ def columns(spec: SweepSpec) -> list[str]:
         *(n for n, _ in spec.uncertain),
         "noise_seed",
         *METRICS,
+        *(MARGINS if spec.margins else ()),
     ]
 
 
@@ -167,7 +181,7 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
     first = not _RAN_BEFORE
     _RAN_BEFORE = True
     t0 = time.perf_counter()
-    nominal = spec.stage
+    base = spec.plant_base
     controllers, references = _prepared(spec)
     rows: dict[str, list[Any]] = {c: [] for c in columns(spec)}
     timings: list[float] = []
@@ -176,10 +190,11 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
         values = sampling.plant_values(spec, p)
         seed = sampling.noise_seed(spec.seed, p)
         try:
-            plant = parameters.apply(nominal, values)
+            plant = parameters.apply(base, values)
             invalid = ""
         except ValueError as exc:
             plant, invalid = None, f"invalid plant: {exc}"
+        margins = [_margins(plant, pid, comp) for pid, comp in controllers] if spec.margins else []
         for ti, (traj, (ref, end, start)) in enumerate(
             zip(spec.trajectories, references, strict=True)
         ):
@@ -202,6 +217,9 @@ def run_batch(spec: SweepSpec, batch: int) -> BatchResult:
                 timings.append(time.perf_counter() - t1)
                 for key in METRICS:
                     rows[key].append(metrics[key])
+                if margins:
+                    for key, value in margins[ci].items():
+                        rows[key].append(value)
     return BatchResult(
         batch=batch,
         rows=rows,
@@ -226,6 +244,27 @@ def _failed(reason: str) -> dict[str, Any]:
     }
 
 
+def _margins(plant, pid, comp) -> dict[str, Any]:
+    """The :data:`MARGINS` of the plant's linear loop (NaN and None for no plant)."""
+    none = {"linear_stable": None, **{k: math.nan for k in MARGINS[1:]}}
+    if plant is None:
+        return none
+    from ...analysis import analyze_loop
+
+    try:
+        a = analyze_loop(plant, pid, comp)
+    except Exception:  # a fault is a row, never the end of a sweep
+        return none
+    return {
+        "linear_stable": bool(a.stable),
+        "disk_margin": _finite(a.disk_margin),
+        "gain_margin_db": _finite(a.gain_margin_db),
+        "phase_margin_deg": _finite(a.phase_margin_deg),
+        # the peak of |S| of an unstable loop is not a figure of it
+        "peak_sensitivity": _finite(a.peak_sensitivity) if a.stable else math.nan,
+    }
+
+
 def _finite(x: float) -> float:
     return float(x) if math.isfinite(x) else math.nan
 
@@ -234,12 +273,19 @@ def _run(plant, ref, end, start, pid, comp, seed) -> dict[str, Any]:
     """One closed-loop run's metrics over its window; an exception becomes the reason."""
     try:
         result = simulate(plant, ref, pid, comp, seed=seed, duration=end, metric_start=start)
+        stable, reason = bool(result.stable), result.reason
+        if stable and result.limit_cycle and result.tracking is False:
+            # bounded only by a nonlinearity (current limit, DAC, friction): the loop
+            # oscillates instead of following the reference, as a loop unstable at small
+            # signal does (a 150 Hz mode under the 80 Hz PID, docs/analysis.md)
+            hz = result.verdicts(start).limit_cycle_hz
+            stable, reason = False, f"limit cycle at {hz:.4g} Hz, not tracking"
         return {
             "nrmse_percent": _finite(result.nrmse(start)),
             "rms_error_nm": _finite(result.rms_error(start) * 1e9),
             "peak_error_nm": _finite(result.peak_error(start) * 1e9),
-            "stable": bool(result.stable),
-            "reason": result.reason,
+            "stable": stable,
+            "reason": reason,
             "limit_cycle": bool(result.limit_cycle),
             "tracking": result.tracking,
         }
@@ -278,7 +324,7 @@ def rerun(spec: SweepSpec, run: int):
     )
     ref, end, start = spec.trajectories[ti].build(nominal.control_rate)
     try:
-        plant = parameters.apply(nominal, sampling.plant_values(spec, p))
+        plant = parameters.apply(spec.plant_base, sampling.plant_values(spec, p))
     except ValueError:
         return None, start
     seed = sampling.noise_seed(spec.seed, p)
