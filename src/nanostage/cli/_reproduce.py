@@ -47,6 +47,45 @@ def load_configs(path: Path | None):
     return ObserverConfig(cfg.Q, cfg.R, ConstantR()), ObserverConfig(cfg.Q, cfg.R, law)
 
 
+def load_compensator(kind: str, path: Path | None, stage):
+    """The compensator ``kind`` designed on ``stage``, with ``--observer-config``'s design.
+
+    ``kalman`` and ``kalman-adaptive`` read the file as :func:`load_configs` does; every
+    other kind reads an ``observer.toml`` (the Kalman kinds: its Q, R and, when it is
+    the kind's own, its R law) or a ``compensator.toml`` of the same kind (from
+    ``nanostage tune --compensator KIND``); without a file, the kind's default design.
+
+    Parameters
+    ----------
+    kind : str
+        A compensator kind or ``"none"``.
+    path : pathlib.Path or None
+        The file.
+    stage : Stage
+        The nominal stage.
+
+    Returns
+    -------
+    Compensator or None
+        None for ``"none"``.
+    """
+    from ..compensators import design_for, load_design
+    from ..studies.controllers import build_compensator
+
+    if kind in ("none", "kalman", "kalman-adaptive") or path is None:
+        constant, adaptive = load_configs(path)
+        return build_compensator(kind, stage, config=constant, adaptive=adaptive)
+    try:
+        return design_for(kind, stage, load_design(path))
+    except ValueError as exc:
+        text = str(exc)
+        prefix = f"--observer-config {path}"
+        raise ValueError(
+            f"{prefix}: {text[len(str(path)) + 2 :] if text.startswith(str(path)) else text} "
+            f"(--compensator {kind})"
+        ) from None
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..studies import progress_steps, reproduce, side_from_preset
 

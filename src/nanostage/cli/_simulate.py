@@ -135,11 +135,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     pid = PID.for_stage(stage, bandwidth_hz, **pid_options)
     observer = None
     if args.observer != "none":
-        from ..studies.controllers import build_compensator
-        from ._reproduce import load_configs
+        from ._reproduce import load_compensator
 
-        constant, adaptive = load_configs(args.observer_config)
-        observer = build_compensator(args.observer, stage, config=constant, adaptive=adaptive)
+        observer = load_compensator(args.observer, args.observer_config, stage)
     trace_name = None if args.no_trace else f"trace.{args.trace_format}"
     with staged_directory(args.out) as out:
         run = simulate_to(
@@ -296,14 +294,16 @@ def add_parser(sub) -> None:
         choices=compensator_kinds(),
         default="kalman",
         help="friction compensator fed forward beside the PID, designed on the nominal "
-        "stage; kalman and kalman-adaptive take --observer-config; --observer is the same "
+        "stage; every kind but the feedforwards takes --observer-config; --observer is the same "
         "option",
     )
     sim.add_argument(
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`) (default: the paper's Q and R)",
+        help="observer.toml or compensator.toml (from `nanostage tune [--compensator "
+        "KIND]`), for the same --compensator (default: the paper's Q and R, the kind's "
+        "default design)",
     )
     sim.add_argument(
         "--bandwidth-hz",

@@ -1,4 +1,5 @@
-"""``nanostage tune``: search the observer's Q and adaptive-R law, write observer.toml."""
+"""``nanostage tune``: search the observer's Q and adaptive-R law (or any tunable
+compensator kind's design), write observer.toml (or compensator.toml)."""
 
 from __future__ import annotations
 
@@ -29,6 +30,23 @@ def _trajectories(text: str) -> tuple[str, ...]:
     return items
 
 
+def _tunable(text: str) -> str:
+    from ..compensators.space import tunable_kinds
+
+    if text not in tunable_kinds():
+        why = " has nothing to tune" if text in _kinds() else " is not a compensator kind"
+        raise argparse.ArgumentTypeError(
+            f"{text!r}{why}; tunable kinds: {', '.join(tunable_kinds())}"
+        )
+    return text
+
+
+def _kinds() -> tuple[str, ...]:
+    from ..studies.controllers import compensator_kinds
+
+    return compensator_kinds()
+
+
 def _cmd_tune(args: argparse.Namespace) -> int:
     from ..studies.tune import tune
 
@@ -39,6 +57,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     with scheduler_executor(args.scheduler) as executor:
         result = tune(
             stage,
+            compensator=args.compensator,
             plant=plant,
             trajectories=args.trajectories,
             budget=args.budget,
@@ -48,13 +67,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             progress=lambda e: bar.step(f"geo-mean NRMSE {e.mean_nrmse_percent:.4g} %"),
             out=args.out,
         )
-    print(f"{'parameter':<22} {'unit':<8} {'paper (start)':>14} {'tuned':>14}")
+    head = "paper (start)" if args.compensator == "kalman" else "default (start)"
+    print(f"{'parameter':<22} {'unit':<8} {head:>16} {'tuned':>14}")
     for row in result.comparison():
         start = "-" if row["start"] is None else f"{row['start']:.4g}"
         tuned = "-" if row["tuned"] is None else f"{row['tuned']:.4g}"
-        print(f"{row['parameter']:<22} {row['unit']:<8} {start:>14} {tuned:>14}")
+        print(f"{row['parameter']:<22} {row['unit']:<8} {start:>16} {tuned:>14}")
     print(
-        f"wrote {args.out}/observer.toml, tune.json, convergence.png "
+        f"wrote {args.out}/{result.file_name}, tune.json, convergence.png "
         f"({len(result.history)} evaluations, {result.extra['skipped_unstable']} skipped: "
         f"unstable, or {result.extra['rejected_by_analysis']} rejected by the loop analysis; "
         f"{result.wall_time_s:.1f} s)"
@@ -75,16 +95,23 @@ def add_parser(sub) -> None:
     tune = add_command(
         sub,
         "tune",
-        help="tune the observer's Q and adaptive-R law (Nelder-Mead)",
+        help="tune a compensator's design: the observer's Q and R law, a DOB's or an ESO's "
+        "bandwidth (Nelder-Mead)",
         description=(
-            "Searches the observer's process noise Q (and the velocity-scaled R law) with\n"
-            "scipy's Nelder-Mead from the paper's values, minimising the geometric-mean NRMSE\n"
-            "over the chosen trajectories. Writes observer.toml (for --observer-config),\n"
-            "tune.json and convergence.png."
+            "Searches the compensator's design parameters with scipy's Nelder-Mead from its\n"
+            "default design, minimising the geometric-mean NRMSE over the chosen trajectories;\n"
+            "candidates outside the loop-margin bounds (peak |S| <= 2, disk margin >= 0.5 on\n"
+            "the nominal stage) are rejected unsimulated. The default, kalman, tunes the\n"
+            "paper's observer pair (process noise Q; the velocity-scaled R law with the\n"
+            "linear move). Writes observer.toml (Kalman kinds) or compensator.toml (dob,\n"
+            "eso), read back by --observer-config with the same --compensator; tune.json\n"
+            "and convergence.png."
         ),
         examples=[
             "nanostage tune --budget 40 --out tuning",
             "nanostage reproduce --observer-config tuning/observer.toml   # use the result",
+            "nanostage tune --compensator eso --budget 20 --out eso-tuning",
+            "nanostage simulate --compensator eso --observer-config eso-tuning/compensator.toml",
         ],
     )
     tune.add_argument(
@@ -94,6 +121,19 @@ def add_parser(sub) -> None:
     )
     tune.add_argument(
         "--plant", type=existing_file, help="stage TOML of the simulated plant (default: --stage)"
+    )
+    tune.add_argument(
+        "--compensator",
+        "--observer",
+        dest="compensator",
+        type=_tunable,
+        default="kalman",
+        metavar="KIND",
+        help="compensator kind whose design is tuned: kalman (the paper's observer pair: "
+        "constant R on the sines, velocity-scaled R on the move), kalman-adaptive, "
+        "kalman-reference, kalman-mehra, kalman-sage-husa (Q and the R law's parameters), "
+        "dob (bandwidth in Hz, Q-filter order), eso (bandwidth in Hz); --observer is the "
+        "same option (default: kalman)",
     )
     tune.add_argument(
         "--trajectories",
@@ -116,5 +156,5 @@ def add_parser(sub) -> None:
         help="PID crossover (Hz), within the stage's reachable range",
     )
     add_scheduler_option(tune)
-    add_out(tune, "tuning", "observer.toml, tune.json and convergence.png")
+    add_out(tune, "tuning", "observer.toml or compensator.toml, tune.json and convergence.png")
     tune.set_defaults(func=_cmd_tune)

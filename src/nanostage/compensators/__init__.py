@@ -19,11 +19,12 @@ compensator                     kind                    estimate
 ``FeedforwardKalman``           ``feedforward+kalman``  the same + Kalman on the residual
 ==============================  ======================  ==================================
 
-Every observer's bandwidth is defined one way (:mod:`.bandwidth`).
+Every observer's bandwidth is defined one way (:mod:`.bandwidth`); what ``nanostage tune``
+may change in each kind is its search space (:mod:`.space`).
 """
 
 from ._base import Compensator, registered
-from .config import ObserverConfig
+from .config import CompensatorConfig, ObserverConfig, design_for, load_design
 from .dob import DisturbanceObserver
 from .eso import ExtendedStateObserver
 from .feedforward import FeedforwardKalman, ModelFeedforward
@@ -46,6 +47,7 @@ from .schedules import (
 __all__ = [
     "AdaptiveKalmanObserver",
     "Compensator",
+    "CompensatorConfig",
     "ConstantR",
     "CovarianceMatchingR",
     "DisturbanceObserver",
@@ -61,6 +63,8 @@ __all__ = [
     "SageHusaR",
     "VelocityScaledR",
     "continuous_model",
+    "design_for",
     "discretize",
+    "load_design",
     "registered",
 ]

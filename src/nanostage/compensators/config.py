@@ -254,3 +254,199 @@ class ObserverConfig:
         if path is not None:
             atomic_write_text(path, text)
         return text
+
+
+@dataclass(frozen=True)
+class CompensatorConfig:
+    """The tuned design parameters of a compensator that is not a Kalman observer.
+
+    ``compensator.toml`` (written by ``nanostage tune --compensator dob|eso``, read by
+    ``--observer-config`` with the same ``--compensator``)::
+
+        [compensator]
+        kind = "dob"
+        bandwidth_hz = 41.5   # disturbance bandwidth (Hz), see compensators.bandwidth
+        order = 3             # binomial Q-filter order
+
+    The keys besides ``kind`` are the kind's search-space parameters
+    (:func:`nanostage.compensators.space.search_space`); the Kalman kinds keep their
+    tuning in ``observer.toml`` (:class:`ObserverConfig`).
+
+    Parameters
+    ----------
+    kind : str
+        A kind of :func:`~nanostage.compensators.space.tunable_kinds` that is not a
+        Kalman observer.
+    parameters : mapping
+        ``{name: value}``, finite numbers.
+    """
+
+    kind: str
+    parameters: dict[str, float]
+
+    def __post_init__(self) -> None:
+        from .space import tunable_kinds
+
+        allowed = [k for k in tunable_kinds() if not _is_kalman(k)]
+        if self.kind not in allowed:
+            raise ValueError(
+                f"kind must be one of {', '.join(allowed)} (the Kalman kinds use an [observer] "
+                f"table), got {self.kind!r}"
+            )
+        if not isinstance(self.parameters, dict):
+            raise ValueError(f"parameters must be a table, got {self.parameters!r}")
+        values = {str(k): check.finite(str(k), v) for k, v in self.parameters.items()}
+        object.__setattr__(self, "parameters", values)
+
+    def build(self, stage: Any) -> Any:
+        """The compensator designed on the nominal ``stage``.
+
+        Parameters
+        ----------
+        stage : Stage
+            The nominal model.
+
+        Returns
+        -------
+        Compensator
+            The kind's design with these parameters.
+        """
+        from .space import search_space
+
+        space = search_space(self.kind, stage)
+        got, want = set(self.parameters), set(space.names)
+        if got != want:
+            raise ValueError(
+                f"[compensator] of kind {self.kind!r} needs the keys {', '.join(space.names)}, "
+                f"got {', '.join(sorted(got)) or 'none'}"
+            )
+        return space.build(self.parameters)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``[compensator]`` table as plain values.
+
+        Returns
+        -------
+        dict
+            ``{"compensator": {"kind": ..., name: value, ...}}``.
+        """
+        return {"compensator": {"kind": self.kind, **self.parameters}}
+
+    @classmethod
+    def from_dict(
+        cls, data: dict[str, Any], source: str = "compensator config"
+    ) -> CompensatorConfig:
+        """Build from :meth:`to_dict`'s form.
+
+        Parameters
+        ----------
+        data : dict
+            A mapping with one ``compensator`` table.
+        source : str
+            Where the data came from, for error messages.
+
+        Returns
+        -------
+        CompensatorConfig
+            The validated configuration.
+        """
+        if sorted(data) != ["compensator"] or not isinstance(data["compensator"], dict):
+            raise ValueError(f"{source}: expected one [compensator] table, got keys {sorted(data)}")
+        table = dict(data["compensator"])
+        if "kind" not in table:
+            raise ValueError(f"{source}: [compensator] is missing kind")
+        kind = table.pop("kind")
+        try:
+            return cls(kind, table)
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"{source}: [compensator] {exc}") from None
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        """The configuration as TOML; written atomically to ``path`` if given.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            Destination file.
+
+        Returns
+        -------
+        str
+            The TOML text.
+        """
+        text = "# nanostage compensator design, SI units (see nanostage.compensators.config)\n"
+        text += tomli_w.dumps(self.to_dict())
+        if path is not None:
+            atomic_write_text(path, text)
+        return text
+
+
+def _is_kalman(kind: str) -> bool:
+    from ._base import registered
+
+    return issubclass(registered()[kind], KalmanFrictionObserver)
+
+
+def load_design(path: str | Path) -> ObserverConfig | CompensatorConfig:
+    """Read an ``observer.toml`` or a ``compensator.toml``, whichever the file is.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file.
+
+    Returns
+    -------
+    ObserverConfig or CompensatorConfig
+        By its table, ``[observer]`` or ``[compensator]``.
+    """
+    data = read_toml(path)
+    if "compensator" in data:
+        return CompensatorConfig.from_dict(data, source=str(path))
+    return ObserverConfig.from_dict(data, source=str(path))
+
+
+def design_for(kind: str, stage: Any, design: ObserverConfig | CompensatorConfig) -> Any:
+    """The compensator ``kind`` on the nominal ``stage`` with a file's design.
+
+    A :class:`CompensatorConfig` must be of ``kind``. An :class:`ObserverConfig` gives a
+    Kalman kind its ``Q`` and ``R``, and its R law when the law is the kind's own
+    (the kind's default law otherwise: ``kalman`` a constant R, ``kalman-adaptive`` the
+    paper's velocity-scaled law, ...).
+
+    Parameters
+    ----------
+    kind : str
+        A registered kind.
+    stage : Stage
+        The nominal model.
+    design : ObserverConfig or CompensatorConfig
+        What :func:`load_design` read.
+
+    Returns
+    -------
+    Compensator
+        The compensator.
+    """
+    from ._base import registered
+
+    if isinstance(design, CompensatorConfig):
+        if design.kind != kind:
+            raise ValueError(f"the file designs a {design.kind!r} compensator, not {kind!r}")
+        return design.build(stage)
+    if kind not in registered() or not _is_kalman(kind):
+        raise ValueError(
+            f"an [observer] table tunes the Kalman kinds only, not {kind!r} (use a "
+            "[compensator] table, from `nanostage tune --compensator KIND`)"
+        )
+    cls = registered()[kind]
+    default = cls.for_stage(stage).r_schedule
+    law = design.r_schedule if type(design.r_schedule) is type(default) else default
+    return cls(
+        stage.mass,
+        stage.force_constant,
+        stage.control_period,
+        Q=np.array(design.Q),
+        R=design.R,
+        r_schedule=law,
+    )

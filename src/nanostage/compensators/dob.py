@@ -10,36 +10,14 @@ import numpy as np
 
 from .. import _validate as check
 from . import _kernels
-from ._base import Compensator
-from ._kernels import linear as _lin
-from .bandwidth import bandwidth_hz, match_bandwidth
+from .linear import LinearObserver
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..stage import Stage
 
 
-def pack_linear(
-    code: int,
-    force_constant: float,
-    A: np.ndarray,
-    b_u: np.ndarray,
-    b_y: np.ndarray,
-    c: np.ndarray,
-    h: np.ndarray,
-    h_u: float,
-    initial_position: float,
-    predicts: bool,
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """Flat parameters and state of :func:`~nanostage.compensators._kernels.linear.linear_step`."""
-    n = A.shape[0]
-    params = np.concatenate(([n, force_constant, h_u, float(predicts)], A.ravel(), b_u, b_y, c, h))
-    state = np.zeros(1 + 2 * n)
-    state[_lin.S_Y0] = check.finite("initial_position", initial_position, "m")
-    return code, np.ascontiguousarray(params, dtype=np.float64), state
-
-
 @dataclass(frozen=True, eq=False)
-class DisturbanceObserver(Compensator):
+class DisturbanceObserver(LinearObserver):
     """Disturbance observer (DOB): ``F_hat = Q(s) (k_A i - m s^2 y)``.
 
     The nominal inverse plant ``P_n^-1 = m s^2`` (force from position) turns the sampled
@@ -81,70 +59,24 @@ class DisturbanceObserver(Compensator):
     code: ClassVar[int] = _kernels.DOB
     kind: ClassVar[str] = "dob"
 
-    mass: float
-    force_constant: float
-    period: float
     time_constant: float
     order: int = 3
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         set_ = object.__setattr__
-        set_(self, "mass", check.positive("mass", self.mass, "kg"))
-        set_(self, "force_constant", check.positive("force_constant", self.force_constant, "N/A"))
-        set_(self, "period", check.positive("period", self.period, "s"))
         set_(self, "time_constant", check.positive("time_constant", self.time_constant, "s"))
         set_(self, "order", check.integer("order", self.order, 3, 8))
 
     @classmethod
-    def for_stage(cls, stage: Stage) -> DisturbanceObserver:
-        """Order 3, bandwidth matched to the paper's Kalman observer on ``stage``.
-
-        Parameters
-        ----------
-        stage : Stage
-            The nominal model.
-
-        Returns
-        -------
-        DisturbanceObserver
-            The DOB whose :meth:`disturbance_bandwidth_hz` equals
-            ``KalmanFrictionObserver.paper(stage).disturbance_bandwidth_hz()``.
-        """
-        from .kalman import KalmanFrictionObserver
-
-        target = KalmanFrictionObserver.paper(stage).disturbance_bandwidth_hz()
-        return cls.matched(stage, target)
+    def _design(cls, stage: Stage, parameter: float, order: int = 3) -> DisturbanceObserver:
+        """The DOB of ``order`` with ``tau = 1 / parameter`` (rad/s) on ``stage``."""
+        return cls(stage.mass, stage.force_constant, stage.control_period, 1.0 / parameter, order)
 
     @classmethod
-    def matched(cls, stage: Stage, bandwidth: float, order: int = 3) -> DisturbanceObserver:
-        """The DOB of ``order`` whose disturbance bandwidth is ``bandwidth`` (Hz).
-
-        Parameters
-        ----------
-        stage : Stage
-            The nominal model.
-        bandwidth : float
-            Target -3 dB frequency (Hz), below the Nyquist rate.
-        order : int
-            ``n`` of the Q-filter.
-
-        Returns
-        -------
-        DisturbanceObserver
-            The observer.
-        """
-        T = stage.control_period
-        bw = check.in_range("bandwidth", bandwidth, 0.0, 0.5 / T, "Hz", low_open=True)
-
-        def make(omega: float) -> DisturbanceObserver:
-            return cls(stage.mass, stage.force_constant, T, 1.0 / omega, order)
-
-        # continuous design as the start of the bracket: omega_3dB = sqrt(2^(1/n)-1) / tau
-        guess = 2 * math.pi * bw / math.sqrt(2 ** (1 / order) - 1)
-        omega = match_bandwidth(
-            lambda w: make(w).observer_matrices(), stage.mass, T, bw, guess / 10, guess * 10
-        )
-        return make(omega)
+    def _guess(cls, bandwidth: float, order: int = 3) -> tuple[float, float]:
+        """The continuous design, ``omega_3dB = sqrt(2^(1/n) - 1) / tau``, and a decade."""
+        return 2 * math.pi * bandwidth / math.sqrt(2 ** (1 / order) - 1), 10.0
 
     def continuous(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, c)`` of ``[Q(s), -m s^2 Q(s)]`` in observable canonical form.
@@ -187,44 +119,3 @@ class DisturbanceObserver(Compensator):
         E = expm(M * self.period)
         Ad, Bd = E[:n, :n], E[:n, n:]
         return Ad, Bd[:, 0] * self.force_constant, Bd[:, 1].copy(), c
-
-    def disturbance_bandwidth_hz(self) -> float:
-        """-3 dB frequency of ``F -> F_hat`` (:func:`.bandwidth.bandwidth_hz`), Hz.
-
-        Returns
-        -------
-        float
-            Bandwidth (Hz).
-        """
-        return bandwidth_hz(self.observer_matrices(), self.mass, self.period)
-
-    def pack(self, initial_position: float = 0.0) -> tuple[int, np.ndarray, np.ndarray]:
-        """Kernel code, flat parameters and state (positions relative to the first).
-
-        Parameters
-        ----------
-        initial_position : float
-            Position (m) at the start of the run.
-
-        Returns
-        -------
-        code : int
-            ``_kernels.DOB``.
-        params, state : numpy.ndarray
-            The layout of :mod:`nanostage.compensators._kernels.linear` (no prediction
-            row: the innovation column is 0).
-        """
-        A, b_u, b_y, c = self.observer_matrices()
-        n = self.order
-        return pack_linear(
-            self.code,
-            self.force_constant,
-            A,
-            b_u,
-            b_y,
-            c,
-            np.zeros(n),
-            0.0,
-            initial_position,
-            False,
-        )

@@ -10,9 +10,7 @@ import numpy as np
 
 from .. import _validate as check
 from . import _kernels
-from ._base import Compensator
-from .bandwidth import bandwidth_hz, match_bandwidth
-from .dob import pack_linear
+from .linear import LinearObserver
 
 if TYPE_CHECKING:  # pragma: no cover
     from ..stage import Stage
@@ -49,7 +47,7 @@ def acker_observer(phi: np.ndarray, c: np.ndarray, poles: np.ndarray) -> np.ndar
 
 
 @dataclass(frozen=True, eq=False)
-class ExtendedStateObserver(Compensator):
+class ExtendedStateObserver(LinearObserver):
     """Linear ESO on ``[x, v, f]``, ``f = dv/dt - b0 i`` the total disturbance.
 
     The plant ``dv/dt = b0 i + f`` with ``b0 = k_A / m`` and ``f = -F / m`` (friction
@@ -85,64 +83,22 @@ class ExtendedStateObserver(Compensator):
     code: ClassVar[int] = _kernels.ESO
     kind: ClassVar[str] = "eso"
 
-    mass: float
-    force_constant: float
-    period: float
     omega_o: float
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         set_ = object.__setattr__
-        set_(self, "mass", check.positive("mass", self.mass, "kg"))
-        set_(self, "force_constant", check.positive("force_constant", self.force_constant, "N/A"))
-        set_(self, "period", check.positive("period", self.period, "s"))
         set_(self, "omega_o", check.positive("omega_o", self.omega_o, "rad/s"))
 
     @classmethod
-    def for_stage(cls, stage: Stage) -> ExtendedStateObserver:
-        """The ESO whose disturbance bandwidth equals the paper's Kalman observer's.
-
-        Parameters
-        ----------
-        stage : Stage
-            The nominal model.
-
-        Returns
-        -------
-        ExtendedStateObserver
-            The observer.
-        """
-        from .kalman import KalmanFrictionObserver
-
-        target = KalmanFrictionObserver.paper(stage).disturbance_bandwidth_hz()
-        return cls.matched(stage, target)
+    def _design(cls, stage: Stage, parameter: float) -> ExtendedStateObserver:
+        """The ESO with ``omega_o = parameter`` (rad/s) on ``stage``."""
+        return cls(stage.mass, stage.force_constant, stage.control_period, parameter)
 
     @classmethod
-    def matched(cls, stage: Stage, bandwidth: float) -> ExtendedStateObserver:
-        """The ESO whose disturbance bandwidth is ``bandwidth`` (Hz).
-
-        Parameters
-        ----------
-        stage : Stage
-            The nominal model.
-        bandwidth : float
-            Target -3 dB frequency (Hz), below the Nyquist rate.
-
-        Returns
-        -------
-        ExtendedStateObserver
-            The observer.
-        """
-        T = stage.control_period
-        bw = check.in_range("bandwidth", bandwidth, 0.0, 0.5 / T, "Hz", low_open=True)
-
-        def make(w: float) -> ExtendedStateObserver:
-            return cls(stage.mass, stage.force_constant, T, w)
-
-        guess = 2 * math.pi * bw
-        w = match_bandwidth(
-            lambda x: make(x).observer_matrices(), stage.mass, T, bw, guess / 20, guess * 20
-        )
-        return make(w)
+    def _guess(cls, bandwidth: float) -> tuple[float, float]:
+        """``omega_o = 2 pi bandwidth`` and a factor 20 either side."""
+        return 2 * math.pi * bandwidth, 20.0
 
     def model(self) -> tuple[np.ndarray, np.ndarray]:
         """ZOH ``Phi`` (3x3) and ``Gamma`` (3,) of ``[x, v, f]`` with input ``i``.
@@ -188,34 +144,13 @@ class ExtendedStateObserver(Compensator):
         IKH = np.eye(3) - np.outer(L, [1.0, 0.0, 0.0])
         return IKH @ phi, IKH @ gamma, L, np.array([0.0, 0.0, -self.mass])
 
-    def disturbance_bandwidth_hz(self) -> float:
-        """-3 dB frequency of ``F -> F_hat`` (:func:`.bandwidth.bandwidth_hz`), Hz.
+    def prediction(self) -> tuple[np.ndarray, float]:
+        """The one-step prediction of the sample, ``H Phi`` and ``H Gamma``.
 
         Returns
         -------
-        float
-            Bandwidth (Hz).
-        """
-        return bandwidth_hz(self.observer_matrices(), self.mass, self.period)
-
-    def pack(self, initial_position: float = 0.0) -> tuple[int, np.ndarray, np.ndarray]:
-        """Kernel code, flat parameters and state (positions relative to the first).
-
-        Parameters
-        ----------
-        initial_position : float
-            Position (m) at the start of the run.
-
-        Returns
-        -------
-        code : int
-            ``_kernels.ESO``.
-        params, state : numpy.ndarray
-            The layout of :mod:`nanostage.compensators._kernels.linear`, with the
-            one-step prediction ``H Phi``, ``H Gamma`` for the innovation.
+        tuple
+            ``(Phi[0], Gamma[0])``.
         """
         phi, gamma = self.model()
-        A, b_u, b_y, c = self.observer_matrices()
-        return pack_linear(
-            self.code, self.force_constant, A, b_u, b_y, c, phi[0], gamma[0], initial_position, True
-        )
+        return phi[0], float(gamma[0])

@@ -8,12 +8,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ...compensators import ObserverConfig
+from ...compensators import Compensator, ObserverConfig
 from ...control import PID
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
 from ...trajectory import Trajectory, point_to_point, sine
-from ..controllers import Controller, build_controller
+from ..controllers import Controller, build_controller, compensator_kinds
 from . import data
 
 
@@ -25,8 +25,10 @@ class RunSpec:
     ----------
     kind : str
         ``"sine"`` or ``"linear"``.
-    controller : Controller
-        PID alone, with the constant-R observer or with the velocity-scaled R.
+    controller : Controller or str
+        PID alone, with the constant-R observer or with the velocity-scaled R (the
+        paper's), or a registered compensator kind beside the PID (``"dob"``, ``"eso"``,
+        ...: :func:`~nanostage.studies.controllers.compensator_kinds`).
     frequency_hz : float
         Sine frequency (Hz); 0 for the linear move.
     amplitude_m : float
@@ -36,13 +38,20 @@ class RunSpec:
     """
 
     kind: str
-    controller: Controller
+    controller: Controller | str
     frequency_hz: float = 0.0
     amplitude_m: float = 0.0
     keep: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "controller", Controller(self.controller))
+        label = str(self.controller)
+        if label in {c.value for c in Controller}:
+            object.__setattr__(self, "controller", Controller(label))
+        elif label not in compensator_kinds() or label == "none":
+            allowed = (*Controller, *compensator_kinds()[1:])
+            raise ValueError(f"controller must be one of {', '.join(allowed)}, got {label!r}")
+        else:
+            object.__setattr__(self, "controller", label)
 
     @property
     def name(self) -> str:
@@ -221,13 +230,6 @@ def run_one(
     RunOutcome
         Metrics (and the signals if ``spec.keep``).
     """
-    if spec.kind == "sine":
-        periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
-        ref = sine(
-            spec.amplitude_m, spec.frequency_hz, periods / spec.frequency_hz, stage.control_rate
-        )
-    else:
-        ref = linear_move(stage.control_rate)
     pid, compensator = build_controller(
         spec.controller,
         stage,
@@ -236,6 +238,63 @@ def run_one(
         adaptive=adaptive,
         pid_options=pid_options,
     )
+    return run_with(spec, stage, plant, pid, compensator, seed)
+
+
+def reference(spec: RunSpec, stage: Stage) -> Trajectory:
+    """The reference of a run, sampled at the nominal stage's control rate.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    stage : Stage
+        The nominal stage.
+
+    Returns
+    -------
+    Trajectory
+        One start-up and the evaluated periods of the sine, or :func:`linear_move`.
+    """
+    if spec.kind == "sine":
+        periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
+        return sine(
+            spec.amplitude_m, spec.frequency_hz, periods / spec.frequency_hz, stage.control_rate
+        )
+    return linear_move(stage.control_rate)
+
+
+def run_with(
+    spec: RunSpec,
+    stage: Stage,
+    plant: Stage,
+    pid: PID,
+    compensator: Compensator | None,
+    seed: int,
+) -> RunOutcome:
+    """Simulate one spec on ``plant`` with a PID and a compensator already designed.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (its ``controller`` only labels it here).
+    stage : Stage
+        The nominal stage (the reference's rate).
+    plant : Stage
+        The stage simulated.
+    pid : PID
+        The feedback controller.
+    compensator : Compensator or None
+        Fed forward beside the PID (designed on ``stage``, e.g. a tuning candidate).
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    RunOutcome
+        Metrics (and the signals if ``spec.keep``).
+    """
+    ref = reference(spec, stage)
     start = metric_start(spec)
     result = simulate(plant, ref, pid, compensator, seed=seed, metric_start=start)
     return RunOutcome(

@@ -20,7 +20,7 @@ import numpy as np
 
 from ...analysis import analyze
 from ...analysis.loop import default_grid
-from ...compensators import ObserverConfig
+from ...compensators import Compensator, ObserverConfig
 from ...control import PID
 from ...stage import Stage
 
@@ -77,11 +77,32 @@ def check_candidate(stage: Stage, bandwidth_hz: float, config: ObserverConfig) -
     Verdict
         Whether it lies within :data:`MAX_PEAK_SENSITIVITY` and :data:`MIN_DISK_MARGIN`.
     """
-    pid = PID.for_stage(stage, bandwidth_hz)
     observer = config.build(stage.mass, stage.force_constant, stage.control_period)
+    return check_compensator(stage, bandwidth_hz, observer)
+
+
+def check_compensator(stage: Stage, bandwidth_hz: float, compensator: Compensator) -> Verdict:
+    """Analyse the PID with a candidate compensator of a linear kind on the nominal ``stage``.
+
+    Parameters
+    ----------
+    stage : Stage
+        The nominal stage.
+    bandwidth_hz : float
+        The PID crossover (Hz).
+    compensator : Compensator
+        The candidate; its kind must have a linear form
+        (:func:`nanostage.analysis.linear_kinds`).
+
+    Returns
+    -------
+    Verdict
+        Whether it lies within :data:`MAX_PEAK_SENSITIVITY` and :data:`MIN_DISK_MARGIN`.
+    """
+    pid = PID.for_stage(stage, bandwidth_hz)
     grid = default_grid(stage.control_period, GRID_POINTS)
     try:
-        loops = analyze(stage, pid, observer, frequency_hz=grid).loops[1:]
+        loops = analyze(stage, pid, compensator, frequency_hz=grid).loops[1:]
     except ValueError as exc:  # no stationary gain (Riccati): not a usable observer
         return Verdict(False, 1.0, np.inf, 0.0, f"no stationary gain: {exc}")
     peak = max(loop.peak_sensitivity for loop in loops)

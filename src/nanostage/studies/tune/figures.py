@@ -54,7 +54,9 @@ def plot_convergence(result: SearchView):
     ax.semilogy(index, best, "-", color="C1", label="best so far")
     ax.set_xlabel("evaluation")
     ax.set_ylabel("geometric-mean NRMSE (%)")
-    ax.set_title(f"observer tuning on {', '.join(result.trajectories)}")
+    what = getattr(result, "compensator", "kalman")
+    what = "observer" if what == "kalman" else what
+    ax.set_title(f"{what} tuning on {', '.join(result.trajectories)}")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return fig

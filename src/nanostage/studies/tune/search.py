@@ -1,4 +1,5 @@
-"""Tune the observer's Q, R and adaptive-R law on a set of reference trajectories.
+"""Tune the observer's Q, R and adaptive-R law on a set of reference trajectories (and,
+with ``compensator``, any tunable compensator kind's design: :mod:`.kinds`).
 
 The founding paper tuned Q and R "to minimize the NRMSE over a wide spectrum of reference
 trajectories". ``tune`` does that with scipy's Nelder-Mead in log-scaled coordinates,
@@ -32,7 +33,8 @@ import numpy as np
 
 from ... import _validate as check
 from ..._version import __version__
-from ...compensators import ObserverConfig, VelocityScaledR
+from ...compensators import CompensatorConfig, ObserverConfig, VelocityScaledR
+from ...compensators.space import SearchSpace
 from ...io import atomic_write_text, staged_directory
 from ...parallel import can_fork, parallel_map, process_pool, worker_count
 from ...report.html import Figure, Section, escape, table
@@ -69,14 +71,18 @@ class Evaluation:
         Whether every run was stable (False for a candidate the analysis rejected).
     rejected : str
         Why the loop analysis rejected it, unsimulated ("" if it was admitted).
+    parameters : dict
+        The searched parameters' values (:mod:`nanostage.compensators.space`); empty for
+        the paper's observer pair, whose values are ``config``'s.
     """
 
     index: int
-    config: ObserverConfig
+    config: ObserverConfig | CompensatorConfig
     objective: float
     mean_nrmse_percent: float
     stable: bool
     rejected: str = ""
+    parameters: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -85,9 +91,9 @@ class TuneResult:
 
     Parameters
     ----------
-    best : ObserverConfig
-        The best stable candidate.
-    start : ObserverConfig
+    best : ObserverConfig or CompensatorConfig
+        The best stable candidate (an :class:`ObserverConfig` for the Kalman kinds).
+    start : ObserverConfig or CompensatorConfig
         Where the search started (the paper's tuning by default, with ``Q_F`` lowered
         where the loop analysis rejected it: ``extra["start_q_f_lowered_decades"]``).
     history : list of Evaluation
@@ -104,10 +110,15 @@ class TuneResult:
         Noise seed of the simulations.
     extra : dict
         Observer bandwidths of ``start`` and ``best`` on the stage.
+    compensator : str
+        The kind tuned; ``"kalman"`` is the paper's observer pair (constant R on the
+        sines, the velocity-scaled R on the linear move).
+    space : SearchSpace, optional
+        The kind's search space (None for the paper's pair).
     """
 
-    best: ObserverConfig
-    start: ObserverConfig
+    best: ObserverConfig | CompensatorConfig
+    start: ObserverConfig | CompensatorConfig
     history: list[Evaluation]
     trajectories: tuple[str, ...]
     bandwidth_hz: float
@@ -115,6 +126,13 @@ class TuneResult:
     budget: int = 0
     seed: int = 0
     extra: dict[str, Any] = field(default_factory=dict)
+    compensator: str = "kalman"
+    space: SearchSpace | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def file_name(self) -> str:
+        """``observer.toml`` for the Kalman kinds, ``compensator.toml`` otherwise."""
+        return "observer.toml" if isinstance(self.best, ObserverConfig) else "compensator.toml"
 
     @property
     def best_evaluation(self) -> Evaluation:
@@ -135,6 +153,8 @@ class TuneResult:
         list of dict
             ``parameter, unit, start, tuned``.
         """
+        if self.space is not None:
+            return self._space_comparison(self.space)
         names = ("Q_x", "Q_v", "Q_F", "Q_dF")
         units = ("m^2", "m^2/s^2", "N^2", "N^2/s^2")
         rows = [
@@ -174,6 +194,39 @@ class TuneResult:
         )
         return rows
 
+    def _space_comparison(self, space: SearchSpace) -> list[dict[str, Any]]:
+        start, best = self.start_evaluation.parameters, self.best_evaluation.parameters
+        rows = [
+            {"parameter": p.name, "unit": p.unit, "start": start[p.name], "tuned": best[p.name]}
+            for p in space.parameters
+        ]
+        if isinstance(self.best, ObserverConfig):
+            rows.append(
+                {
+                    "parameter": "R (held)",
+                    "unit": "m^2",
+                    "start": self.start.R,
+                    "tuned": self.best.R,
+                }
+            )
+        rows.append(
+            {
+                "parameter": "geometric-mean NRMSE",
+                "unit": "%",
+                "start": self.start_evaluation.mean_nrmse_percent,
+                "tuned": self.best_evaluation.mean_nrmse_percent,
+            }
+        )
+        rows.append(
+            {
+                "parameter": "observer bandwidth",
+                "unit": "Hz",
+                "start": self.extra.get("start_bandwidth_hz"),
+                "tuned": self.extra.get("best_bandwidth_hz"),
+            }
+        )
+        return rows
+
     def record(self) -> dict[str, Any]:
         """The contents of ``tune.json``: settings, the comparison and the history.
 
@@ -184,6 +237,7 @@ class TuneResult:
         """
         return {
             "nanostage_version": __version__,
+            "compensator": self.compensator,
             "trajectories": list(self.trajectories),
             "budget": self.budget,
             "seed": self.seed,
@@ -196,7 +250,11 @@ class TuneResult:
                     "mean_nrmse_percent": e.mean_nrmse_percent,
                     "stable": e.stable,
                     "rejected_by_analysis": e.rejected or None,
-                    "Q": list(e.config.Q),
+                    **(
+                        {"parameters": dict(e.parameters)}
+                        if self.space is not None
+                        else {"Q": list(e.config.Q)}
+                    ),
                 }
                 for e in self.history
             ],
@@ -214,7 +272,7 @@ class TuneResult:
         return {k: v for k, v in self.record().items() if k != "nanostage_version"}
 
     def save(self, out: Path) -> Section:
-        """Write ``observer.toml``, ``tune.json`` and ``convergence.png`` into ``out``.
+        """Write :attr:`file_name`, ``tune.json`` and ``convergence.png`` into ``out``.
 
         Parameters
         ----------
@@ -230,7 +288,7 @@ class TuneResult:
 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        self.best.to_toml(out / "observer.toml")
+        self.best.to_toml(out / self.file_name)
         atomic_write_text(out / "tune.json", json.dumps(self.record(), indent=2) + "\n")
         path = save_convergence(self, out / "convergence.png")
         rows = [
@@ -240,7 +298,8 @@ class TuneResult:
         ]
         body = table("tune-table", ("parameter", "unit", "start", "tuned"), rows)
         caption = "Objective of every candidate and the best so far."
-        return Section("Observer tuning", body, (Figure("convergence", path, caption),))
+        title = "Observer tuning" if self.space is None else f"Tuning of {self.compensator}"
+        return Section(title, body, (Figure("convergence", path, caption),))
 
 
 def tuning_runs(trajectories: Sequence[str]) -> list[RunSpec]:
@@ -311,6 +370,7 @@ def _score(args: tuple) -> tuple[float, bool]:
 def tune(
     stage: Stage | None = None,
     *,
+    compensator: str = "kalman",
     plant: Stage | None = None,
     trajectories: Sequence[str] = TRAJECTORY_SETS,
     budget: int = 40,
@@ -322,13 +382,19 @@ def tune(
     progress: Callable[[Evaluation], None] | None = None,
     out: Path | None = None,
 ) -> TuneResult:
-    """Search Q (and the adaptive-R law) to minimise the NRMSE over the trajectories.
+    """Search Q (and the adaptive-R law), or a compensator kind's design parameters, to
+    minimise the NRMSE over the trajectories.
 
     Parameters
     ----------
     stage : Stage, optional
         The nominal stage the PID and the observers are designed on;
         ``Stage.default()`` if omitted.
+    compensator : str
+        What is tuned: ``"kalman"`` (default) the paper's observer pair as described in
+        the module docstring; any other kind of
+        :func:`~nanostage.compensators.space.tunable_kinds` its own search space, every
+        run with that compensator (:func:`.kinds.tune_kind`).
     plant : Stage, optional
         The stage simulated; ``stage`` if omitted.
     trajectories : sequence of str
@@ -338,7 +404,8 @@ def tune(
     seed : int
         Noise seed of the simulations (the search itself is deterministic).
     start : ObserverConfig, optional
-        Starting point; the paper's tuning (with the velocity-scaled R when the linear
+        Starting point of the ``"kalman"`` search (the other kinds start from their
+        default design); the paper's tuning (with the velocity-scaled R when the linear
         move is in the set) if omitted. The search box lies around it; a start the loop
         analysis rejects is moved inside first (``Q_F`` lowered by whole decades).
     bandwidth_hz : float
@@ -369,6 +436,24 @@ def tune(
         )
     budget = check.integer("budget", budget, 1, 10_000)
     seed = check.integer("seed", seed, 0, 2**32 - 1)
+    if compensator != "kalman":
+        from .kinds import tune_kind
+
+        if start is not None:
+            raise ValueError(f"start applies to compensator 'kalman' only, got {compensator!r}")
+        return tune_kind(
+            compensator,
+            stage,
+            plant=plant,
+            trajectories=trajectories,
+            budget=budget,
+            seed=seed,
+            bandwidth_hz=bandwidth_hz,
+            workers=workers,
+            executor=executor,
+            progress=progress,
+            out=out,
+        )
     adaptive = "linear" in trajectories
     if start is None:
         start = ObserverConfig.paper(adaptive=adaptive)
