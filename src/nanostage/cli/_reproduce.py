@@ -86,8 +86,27 @@ def load_compensator(kind: str, path: Path | None, stage):
         ) from None
 
 
+def _kinds() -> tuple[str, ...]:
+    from ..studies.controllers import compensator_kinds
+
+    return compensator_kinds()[1:]
+
+
+def _compensators(text: str) -> tuple[str, ...] | str:
+    if text.strip() == "all":
+        return "all"
+    items = tuple(t.strip() for t in text.split(",") if t.strip())
+    bad = [t for t in items if t not in _kinds()]
+    if not items or bad:
+        raise argparse.ArgumentTypeError(
+            f"must be all or a comma-separated list of {','.join(_kinds())}, got {text!r}"
+        )
+    return items
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..studies import progress_steps, reproduce, side_from_preset
+    from ..studies.paper.runs import extra_kinds
 
     stage, plant = load_stages(args)
     bandwidth_hz, pid_options = pid_design(args)
@@ -95,7 +114,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     constant, adaptive = load_configs(args.observer_config)
     beside = [] if args.beside == "none" or args.beside == label else [args.beside]
     others = tuple(side_from_preset(name) for name in beside)
-    bar = Progress(progress_steps(others=len(others)), "reproduce")
+    extras = extra_kinds(args.compensators)
+    bar = Progress(progress_steps(others=len(others), compensators=len(extras)), "reproduce")
     with scheduler_executor(args.scheduler) as executor:
         done = reproduce(
             stage,
@@ -111,6 +131,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             label=label,
             pid_options=pid_options,
             others=others,
+            compensators=extras,
         )
     rep = done["paper"]
     _print_table(rep, done.summary)
@@ -121,6 +142,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             f"{c['not_reproduced']} not reproduced (paper: 8.42 % -> 0.56 %; here "
             f"{side['sine_0p5hz_2000nm_nrmse_percent']['pid']:.3g} % -> "
             f"{side['sine_0p5hz_2000nm_nrmse_percent']['pid+kf']:.3g} %)"
+        )
+    for kind, head in done.summary.get("compensators", {}).items():
+        print(
+            f"{kind}: sine 0.5 Hz / 2000 nm {head['sine_0p5hz_2000nm_nrmse_percent']:.3g} %, "
+            f"sine-grid geometric mean {head['sine_geometric_mean_nrmse_percent']:.3g} %, "
+            f"linear move {head['linear_nrmse_percent']:.3g} %, "
+            f"stable {'yes' if head['all_stable'] else 'NO'}"
         )
     figures = sum(len(section.figures) for section in done.sections)
     print(
@@ -165,14 +193,17 @@ def add_parser(sub) -> None:
         description=(
             "Runs the founding paper's whole study on the stage: 12 sines (0.5, 1, 1.5 Hz x\n"
             "1000 to 10000 nm) with the PID alone and with the observer, the 10 mm linear move\n"
-            "with each controller, and the constant-R study at speed. Writes sine_nrmse.csv,\n"
-            "linear.csv, the counterparts of the paper's Figs. 3-10, summary.json and\n"
-            "report.html (one offline file: every result beside the paper's, with a verdict)."
+            "with each controller, and the constant-R study at speed; --compensators adds\n"
+            "further compensators (dob, eso, ...) on the same sines and move. Writes\n"
+            "sine_nrmse.csv, linear.csv, the counterparts of the paper's Figs. 3-10,\n"
+            "summary.json and report.html (one offline file: every result beside the\n"
+            "paper's, with a verdict)."
         ),
         examples=[
             "nanostage reproduce                       # default stage, all CPUs, ./reproduction",
             "nanostage reproduce --stage my_stage.toml --bandwidth-hz 120 --out my-study",
             "nanostage reproduce --observer-config tuning/observer.toml --workers 2",
+            "nanostage reproduce --compensators dob,eso --beside none --out with-dob-eso",
         ],
     )
     rep.add_argument(
@@ -196,6 +227,19 @@ def add_parser(sub) -> None:
         type=existing_file,
         default=None,
         help="observer.toml (from `nanostage tune`) (default: the paper's Q, R)",
+    )
+    rep.add_argument(
+        "--compensators",
+        type=_compensators,
+        default=("kalman", "kalman-adaptive"),
+        metavar="LIST",
+        help="compensator kinds run on the paper's 12 sines and linear move beside the "
+        "paper's controllers, comma-separated, or all: "
+        + ", ".join(_kinds())
+        + "; each further kind adds its rows to sine_nrmse.csv and linear.csv (controller "
+        "column: the kind), a figure and a summary entry, designed by its kind's default "
+        "on the nominal stage; the verdicts stay about the paper's controllers "
+        "(default: kalman,kalman-adaptive, the paper's own runs)",
     )
     rep.add_argument(
         "--bandwidth-hz",

@@ -146,7 +146,8 @@ def add_parser(sub) -> None:
         "--budget",
         type=number(1, 10_000, integer=True),
         default=40,
-        help="candidate evaluations, 1 to 10000 (default 40)",
+        help="candidate evaluations (scipy's maxfev), 1 to 10000; a kind other than kalman "
+        "does not simulate a point clipped to its box twice (default 40)",
     )
     add_seed(tune)
     tune.add_argument(

@@ -81,6 +81,9 @@ class Setup:
     others : tuple of Side
         Further stages shown beside the main one by the studies that compare stages
         (the paper study); the others run on the main stage only.
+    compensators : tuple of str
+        Compensator kinds the paper study runs beside its own controllers (empty: the
+        paper's only).
     """
 
     stage: Stage
@@ -95,6 +98,7 @@ class Setup:
     label: str = "default"
     pid_options: Mapping[str, float] = field(default_factory=dict)
     others: tuple[Side, ...] = ()
+    compensators: tuple[str, ...] = ()
 
 
 class StudyResult(Protocol):

@@ -11,7 +11,7 @@ and ``report.html`` made of the studies' sections. Adding a study is its folder 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +27,7 @@ from .constant_r import ConstantRStudy
 from .controllers import DEFAULT_BANDWIDTH_HZ
 from .loop_analysis import LoopAnalysisStudy
 from .paper import PaperStudy
+from .paper.runs import extra_kinds
 
 #: the studies ``nanostage reproduce`` runs, in the order of the report (one line each)
 STUDIES: tuple[Study, ...] = (
@@ -106,7 +107,9 @@ def side_from_preset(name: str) -> Side:
     return Side(name, stage, None, pid["bandwidth_hz"], options)
 
 
-def progress_steps(studies: tuple[Study, ...] = STUDIES, others: int = 0) -> int:
+def progress_steps(
+    studies: tuple[Study, ...] = STUDIES, others: int = 0, compensators: int = 0
+) -> int:
     """Progress steps :func:`reproduce` reports: the sum over the studies.
 
     Parameters
@@ -115,13 +118,21 @@ def progress_steps(studies: tuple[Study, ...] = STUDIES, others: int = 0) -> int
         The studies run.
     others : int
         Stages beside the main one (``reproduce``'s ``others``).
+    compensators : int
+        Compensator kinds run beside the paper's (``reproduce``'s ``compensators``, less
+        the paper's two).
 
     Returns
     -------
     int
         The number of progress calls.
     """
-    return sum(study.steps + others * getattr(study, "steps_per_stage", 0) for study in studies)
+    return sum(
+        study.steps
+        + others * getattr(study, "steps_per_stage", 0)
+        + compensators * (1 + others) * getattr(study, "steps_per_compensator", 0)
+        for study in studies
+    )
 
 
 def reproduce(
@@ -140,6 +151,7 @@ def reproduce(
     label: str = "default",
     pid_options: dict[str, float] | None = None,
     others: tuple[Side, ...] = (),
+    compensators: Sequence[str] | str = ("kalman", "kalman-adaptive"),
 ) -> Reproduced:
     """Run the studies of ``nanostage reproduce`` and, with ``out``, write all its files.
 
@@ -178,6 +190,10 @@ def reproduce(
         Further stages the paper study runs on and shows beside the main one (in the
         same parallel map), e.g. ``Side("paper-calibrated", *presets.load(...))``; see
         :func:`side_from_preset`.
+    compensators : sequence of str or ``"all"``
+        Compensator kinds the paper study runs beside its own controllers (the sines and
+        the linear move, each kind's default design on the nominal stage); the paper's
+        ``kalman`` and ``kalman-adaptive`` add nothing (their runs are the study's own).
 
     Returns
     -------
@@ -208,6 +224,7 @@ def reproduce(
         label=label,
         pid_options=dict(pid_options or {}),
         others=tuple(others),
+        compensators=extra_kinds(compensators),
     )
     results = {study.name: study.run(setup) for study in studies}
     summary: dict[str, Any] = {"nanostage_version": __version__}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -61,15 +62,56 @@ class RunSpec:
         return f"linear {self.controller}"
 
 
-def paper_runs() -> list[RunSpec]:
-    """The 24 sine runs and 3 linear-move runs of the paper, in the paper's order.
+#: the compensator kinds the paper's own runs already cover (constant R on the sines and
+#: the move, the velocity-scaled R on the move)
+PAPER_KINDS = ("kalman", "kalman-adaptive")
+
+
+def extra_kinds(compensators: Sequence[str] | str = PAPER_KINDS) -> tuple[str, ...]:
+    """The kinds of ``compensators`` that add runs beside the paper's controllers.
+
+    Parameters
+    ----------
+    compensators : sequence of str or ``"all"``
+        Registered compensator kinds; ``"all"`` for every one.
+
+    Returns
+    -------
+    tuple of str
+        The kinds, in the given order without repeats, less :data:`PAPER_KINDS` (whose
+        runs are the paper's own, ``pid+kf`` and ``pid+kf-adaptive``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, naming it and the allowed kinds.
+    """
+    kinds = compensator_kinds()[1:]
+    items = kinds if compensators == "all" else tuple(compensators)
+    bad = [k for k in items if k not in kinds]
+    if bad:
+        raise ValueError(
+            f"compensators must be 'all' or a list of {', '.join(kinds)}, got {', '.join(bad)}"
+        )
+    return tuple(k for k in dict.fromkeys(items) if k not in PAPER_KINDS)
+
+
+def paper_runs(compensators: Sequence[str] | str = PAPER_KINDS) -> list[RunSpec]:
+    """The 24 sine runs and 3 linear-move runs of the paper, in the paper's order, then
+    the same sines and move with each further compensator.
+
+    Parameters
+    ----------
+    compensators : sequence of str or ``"all"``
+        Compensator kinds (:func:`extra_kinds`); the paper's by default (no further runs).
 
     Returns
     -------
     list of RunSpec
         Sines (every frequency x amplitude, PID alone and with the constant-R observer),
-        then the linear move with the PID alone, constant R and adaptive R. The runs
-        whose signals the figures show are marked ``keep``.
+        then the linear move with the PID alone, constant R and adaptive R; then, per
+        further kind, its 12 sines and its move. The runs whose signals the figures show
+        are marked ``keep`` (the 0.5 Hz / 2000 nm sine and the move).
     """
     runs = [
         RunSpec("sine", c, f, a, keep=(f == 0.5 and a == 2e-6))
@@ -78,6 +120,13 @@ def paper_runs() -> list[RunSpec]:
         for c in (Controller.PID, Controller.PID_KF)
     ]
     runs += [RunSpec("linear", c, 0.0, data.LINEAR_DISTANCE_M, keep=True) for c in Controller]
+    for kind in extra_kinds(compensators):
+        runs += [
+            RunSpec("sine", kind, f, a, keep=(f == 0.5 and a == 2e-6))
+            for f in data.SINE_FREQUENCIES_HZ
+            for a in data.SINE_AMPLITUDES_M
+        ]
+        runs.append(RunSpec("linear", kind, 0.0, data.LINEAR_DISTANCE_M, keep=True))
     return runs
 
 

@@ -26,6 +26,7 @@ from .comparison import (
     comparison_rows,
     verdict_counts,
 )
+from .compensators import COMPENSATOR_CAPTIONS
 from .data import PAPER_RESULTS, PaperResult
 from .figures import CAPTIONS
 from .interactive import interactive_traces
@@ -439,6 +440,20 @@ def _linear_table(rep: StudyView, table_id: str = "linear-table") -> str:
     return table(table_id, header, body)
 
 
+def _compensators_note(rep: StudyView) -> list[str]:
+    kinds = tuple(getattr(rep, "compensators", ()))
+    if not kinds:
+        return []
+    names = ", ".join(f"<code>{escape(k)}</code>" for k in kinds)
+    return [
+        f'<p class="meta">Beside the paper\'s controllers the tables list {names}: the same '
+        "sines and move with the same PID, each compensator its kind's default design on the "
+        "nominal stage (the DOB and the ESO matched to the Kalman observer's disturbance "
+        "bandwidth; <code>nanostage tune --compensator KIND</code> tunes one). They are not "
+        "part of the verdicts, which are about the paper's controllers.</p>"
+    ]
+
+
 def paper_section(
     rep: StudyView,
     figures: Mapping[str, Path],
@@ -487,13 +502,15 @@ def paper_section(
             _sine_table(rep),
             "<h3>Linear move</h3>",
             _linear_table(rep),
+            *_compensators_note(rep),
             *(_other_stage(o) for o in others),
             "<h3>Figures</h3>",
             '<p class="meta">Click a figure to enlarge it; the interactive traces follow the '
             "figures.</p>",
         ]
     )
-    figs = tuple(Figure(n, Path(p), CAPTIONS.get(n, n)) for n, p in figures.items())
+    captions = {**CAPTIONS, **COMPENSATOR_CAPTIONS}
+    figs = tuple(Figure(n, Path(p), captions.get(n, n)) for n, p in figures.items())
     return Section(
         TITLE,
         body,

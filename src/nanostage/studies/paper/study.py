@@ -10,7 +10,7 @@ studies ``nanostage reproduce`` runs.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -31,7 +31,7 @@ from .._files import csv_text
 from .._study import Setup, Side
 from ..controllers import Controller, build_controller
 from . import data
-from .runs import RunOutcome, RunSpec, paper_runs, run_one
+from .runs import PAPER_KINDS, RunOutcome, RunSpec, extra_kinds, paper_runs, run_one
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,10 @@ class Reproduction:
     others : tuple of Reproduction
         The same study on other stages, shown beside this one (``reproduce``'s side by
         side); empty for a single stage.
+    compensators : tuple of str
+        The compensator kinds run beside the paper's controllers
+        (:func:`~nanostage.studies.paper.runs.extra_kinds`); their rows follow the
+        paper's in the tables, labelled by kind.
     """
 
     outcomes: list[RunOutcome]
@@ -80,6 +84,7 @@ class Reproduction:
     label: str = "default"
     pid_options: dict[str, float] = field(default_factory=dict)
     others: tuple[Reproduction, ...] = ()
+    compensators: tuple[str, ...] = ()
 
     def sine_rows(self) -> list[dict[str, Any]]:
         """Rows of ``sine_nrmse.csv``.
@@ -228,7 +233,21 @@ class Reproduction:
             "all_stable": all(o.stable for o in self.outcomes),
             "runs_in_a_limit_cycle": [o.spec.name for o in self.outcomes if o.limit_cycle],
             "runs_not_tracking": [o.spec.name for o in self.outcomes if o.tracking is False],
+            # only with further compensators: the default summary stays as it was
+            **({"compensators": self._compensator_headline()} if self.compensators else {}),
         }
+
+    def _compensator_headline(self) -> dict[str, Any]:
+        out = {}
+        for kind in self.compensators:
+            sines = [r["nrmse_percent"] for r in self.sine_rows() if r["controller"] == kind]
+            out[kind] = {
+                "sine_0p5hz_2000nm_nrmse_percent": self.nrmse("sine", kind, 0.5, 2e-6),
+                "sine_geometric_mean_nrmse_percent": float(np.exp(np.mean(np.log(sines)))),
+                "linear_nrmse_percent": self.nrmse("linear", kind),
+                "all_stable": all(o.stable for o in self.outcomes if o.spec.controller == kind),
+            }
+        return out
 
     def summary(self) -> dict[str, Any]:
         """The study's entries of ``summary.json``: headline, comparison, what was used.
@@ -292,6 +311,10 @@ class Reproduction:
 
         out = Path(out)
         figures = save_paper_figures(self, out)
+        if self.compensators:
+            from .compensators import save_compensator_figure
+
+            figures["compensators"] = save_compensator_figure(self, out / "compensators.png")
         atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
         atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
         return paper_section(self, figures)
@@ -326,6 +349,7 @@ def run_paper(
     pid_options: dict[str, float] | None = None,
     label: str = "default",
     others: tuple[Side, ...] = (),
+    compensators: Sequence[str] | str = PAPER_KINDS,
 ) -> Reproduction:
     """Run the founding paper's study (24 sine runs, 3 linear-move runs).
 
@@ -364,6 +388,11 @@ def run_paper(
     others : tuple of Side
         Further stages to run the same study on, in the same parallel map; their
         results are the returned study's ``others``.
+    compensators : sequence of str or ``"all"``
+        Compensator kinds; each but the paper's two (:data:`~.runs.PAPER_KINDS`, whose
+        runs are the study's own) adds its 12 sines and its linear move, designed on the
+        nominal stage by its class's ``for_stage`` (the DOB and the ESO matched to the
+        Kalman observer's bandwidth), on every stage.
 
     Returns
     -------
@@ -380,6 +409,7 @@ def run_paper(
         workers=workers,
         executor=executor,
         progress=progress,
+        compensators=compensators,
     )
     return replace(reps[0], others=tuple(reps[1:]))
 
@@ -393,6 +423,7 @@ def run_papers(
     workers: int | None = None,
     executor: Executor | None = None,
     progress: Callable[[RunOutcome], None] | None = None,
+    compensators: Sequence[str] | str = PAPER_KINDS,
 ) -> list[Reproduction]:
     """The paper's study on several stages, every run in one parallel map.
 
@@ -400,7 +431,7 @@ def run_papers(
     ----------
     sides : tuple of Side
         The stages (at least one).
-    config, adaptive, seed, workers, executor, progress
+    config, adaptive, seed, workers, executor, progress, compensators
         As :func:`run_paper`.
 
     Returns
@@ -412,7 +443,8 @@ def run_papers(
     if adaptive is None:
         adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
     seed = check.integer("seed", seed, 0, 2**32 - 1)
-    specs = paper_runs()
+    extras = extra_kinds(compensators)
+    specs = paper_runs(extras)
     pids, jobs, where = [], [], []
     for n, side in enumerate(sides):
         plant = side.stage if side.plant is None else side.plant
@@ -472,6 +504,7 @@ def run_papers(
             wall_time_s=wall,
             label=side.label,
             pid_options=dict(side.pid_options),
+            compensators=extras,
         )
         for n, side in enumerate(sides)
     ]
@@ -495,11 +528,14 @@ class PaperStudy:
         Progress steps it reports on one stage (one per run).
     steps_per_stage : int
         Further steps per stage of ``Setup.others``.
+    steps_per_compensator : int
+        Further steps per compensator of ``Setup.compensators`` and stage.
     """
 
     name: str = "paper"
     steps: int = len(paper_runs())
     steps_per_stage: int = len(paper_runs())
+    steps_per_compensator: int = len(paper_runs(("dob",))) - len(paper_runs())
 
     def run(self, setup: Setup) -> Reproduction:
         """Run :func:`run_paper` with the shared setup.
@@ -528,4 +564,5 @@ class PaperStudy:
             pid_options=dict(setup.pid_options),
             label=setup.label,
             others=setup.others,
+            compensators=setup.compensators,
         )

@@ -6,8 +6,9 @@ bandwidth and Q-filter order, the ESO its bandwidth). The search is the one of
 :mod:`.search`: scipy's Nelder-Mead from the kind's default design (the start, ``u = 0``;
 log parameters in decades), the objective the geometric-mean NRMSE over the runs, every
 run with the candidate compensator beside the fixed PID, both designed on the nominal
-stage. A candidate whose design fails (a bandwidth the design cannot reach) scores the
-unstable penalty; one of a kind with a linear form
+stage. A candidate decoded to the values of an earlier one (clipped to the box, an
+integer rounded) is not simulated again. A candidate whose design fails (a bandwidth the
+design cannot reach) scores the unstable penalty; one of a kind with a linear form
 (:func:`nanostage.analysis.linear_kinds`) is analysed first and rejected unsimulated
 outside the loop-margin bounds of :mod:`.bounds`.
 """
@@ -143,10 +144,21 @@ def tune_kind(
             progress(ev)
         return ev.objective
 
+    seen: dict[tuple[float, ...], float] = {}
+
     def objective(u: np.ndarray, pool: Executor | None) -> float:
         if len(history) >= budget:
             return history[-1].objective if history else UNSTABLE_PENALTY
         values = space.decode(u)
+        # a point clipped to the box (or rounded to an integer) again: its known score,
+        # neither simulated nor counted (scipy's maxfev still counts the call)
+        key = tuple(values.values())
+        if key in seen:
+            return seen[key]
+        seen[key] = value = _evaluate(values, pool)
+        return value
+
+    def _evaluate(values: dict[str, float], pool: Executor | None) -> float:
         try:
             built = space.build(values)
         except ValueError as exc:  # the design cannot reach these values
