@@ -61,11 +61,16 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     if args.observer != "none":
         from ..analysis import linear_kinds
         from ..studies.controllers import build_compensator
-        from ._reproduce import load_configs
+        from ._reproduce import load_compensator, load_configs
 
-        constant, adaptive = load_configs(args.observer_config)
-        kinds = linear_kinds() if args.observer == "all" else (args.observer,)
-        observer = [build_compensator(k, stage, config=constant, adaptive=adaptive) for k in kinds]
+        if args.observer == "all":
+            constant, adaptive = load_configs(args.observer_config)
+            kinds = linear_kinds()
+            observer = [
+                build_compensator(k, stage, config=constant, adaptive=adaptive) for k in kinds
+            ]
+        else:  # one kind: its tuned file too (compensator.toml from `tune --compensator`)
+            observer = [load_compensator(args.observer, args.observer_config, stage)]
     stiffness = presliding_stiffness(model.friction) if args.friction == "presliding" else 0.0
     speeds = tuple(1e-3 * v for v in args.speeds_mm_s)
     result = analyze(model, pid, observer, speeds=speeds, friction_stiffness=stiffness)
@@ -177,7 +182,9 @@ def add_parser(sub) -> None:
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`) (default: the paper's Q and R)",
+        help="observer.toml (from `nanostage tune`), or with one --compensator KIND its "
+        "compensator.toml (from `tune --compensator KIND`) (default: the paper's Q and R, "
+        "the kind's default design)",
     )
     cmd.add_argument(
         "--speeds-mm-s",

@@ -42,7 +42,10 @@ def _compensator(args: argparse.Namespace, stage):
         constant, adaptive = load_configs(args.observer_config)
         cfg = adaptive if name == ADAPTIVE else constant
         return cfg.build(stage.mass, stage.force_constant, stage.control_period)
-    return kinds[name].for_stage(stage)
+    from ._reproduce import load_compensator
+
+    # the kind's default design, or the tuned one of --observer-config
+    return load_compensator(name, args.observer_config, stage)
 
 
 def _cmd_export(args: argparse.Namespace) -> int:
@@ -103,8 +106,9 @@ def add_parser(sub) -> None:
         "--observer-config",
         type=existing_file,
         default=None,
-        help="observer.toml (from `nanostage tune`) for kalman and kalman-adaptive "
-        "(default: the paper's Q and R)",
+        help="observer.toml or compensator.toml (from `nanostage tune [--compensator "
+        "KIND]`) for the same --compensator (default: the paper's Q and R, the kind's "
+        "default design)",
     )
     exp.add_argument(
         "--bandwidth-hz",

@@ -150,9 +150,10 @@ def tune_kind(
         if len(history) >= budget:
             return history[-1].objective if history else UNSTABLE_PENALTY
         values = space.decode(u)
-        # a point clipped to the box (or rounded to an integer) again: its known score,
-        # neither simulated nor counted (scipy's maxfev still counts the call)
-        key = tuple(values.values())
+        # a point clipped to the box (or rounded to an integer) again, to 10 digits (the
+        # other coordinates then differ in their last bits): its known score, neither
+        # simulated nor counted (scipy's maxfev still counts the call)
+        key = tuple(float(f"{v:.10g}") for v in values.values())
         if key in seen:
             return seen[key]
         seen[key] = value = _evaluate(values, pool)
