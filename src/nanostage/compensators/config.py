@@ -249,11 +249,7 @@ class ObserverConfig:
         str
             The TOML text.
         """
-        text = "# nanostage observer tuning, SI units (see nanostage.compensators.config)\n"
-        text += tomli_w.dumps(self.to_dict())
-        if path is not None:
-            atomic_write_text(path, text)
-        return text
+        return _toml("observer tuning", self.to_dict(), path)
 
 
 @dataclass(frozen=True)
@@ -374,11 +370,15 @@ class CompensatorConfig:
         str
             The TOML text.
         """
-        text = "# nanostage compensator design, SI units (see nanostage.compensators.config)\n"
-        text += tomli_w.dumps(self.to_dict())
-        if path is not None:
-            atomic_write_text(path, text)
-        return text
+        return _toml("compensator design", self.to_dict(), path)
+
+
+def _toml(what: str, data: dict[str, Any], path: str | Path | None) -> str:
+    text = f"# nanostage {what}, SI units (see nanostage.compensators.config)\n"
+    text += tomli_w.dumps(data)
+    if path is not None:
+        atomic_write_text(path, text)
+    return text
 
 
 def _is_kalman(kind: str) -> bool:

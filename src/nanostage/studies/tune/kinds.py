@@ -33,13 +33,12 @@ from ...compensators import (
 )
 from ...compensators.space import SearchSpace, search_space
 from ...control import PID
-from ...io import staged_directory
 from ...parallel import can_fork, parallel_map, process_pool, worker_count
 from ...stage import Stage
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_with
 from .bounds import MAX_PEAK_SENSITIVITY, MIN_DISK_MARGIN, check_compensator
-from .search import UNSTABLE_PENALTY, Evaluation, TuneResult
+from .result import UNSTABLE_PENALTY, Evaluation, TuneResult
 
 
 def kind_runs(trajectories: Sequence[str], kind: str) -> list[RunSpec]:
@@ -246,7 +245,4 @@ def tune_kind(
         compensator=kind,
         space=space,
     )
-    if out is not None:
-        with staged_directory(out, meta={"wall_time_s": result.wall_time_s}) as staged:
-            result.save(staged)
-    return result
+    return result.publish(out)
