@@ -104,8 +104,8 @@ def add_parser(sub) -> None:
             "the nominal stage) are rejected unsimulated. The default, kalman, tunes the\n"
             "paper's observer pair (process noise Q; the velocity-scaled R law with the\n"
             "linear move). Writes observer.toml (Kalman kinds) or compensator.toml (dob,\n"
-            "eso), read back by --observer-config with the same --compensator; tune.json\n"
-            "and convergence.png."
+            "eso, feedforward+kalman), read back by --observer-config with the same\n"
+            "--compensator; tune.json and convergence.png."
         ),
         examples=[
             "nanostage tune --budget 40 --out tuning",
@@ -132,8 +132,8 @@ def add_parser(sub) -> None:
         help="compensator kind whose design is tuned: kalman (the paper's observer pair: "
         "constant R on the sines, velocity-scaled R on the move), kalman-adaptive, "
         "kalman-reference, kalman-mehra, kalman-sage-husa (Q and the R law's parameters), "
-        "dob (bandwidth in Hz, Q-filter order), eso (bandwidth in Hz); --observer is the "
-        "same option (default: kalman)",
+        "dob (bandwidth in Hz, Q-filter order), eso (bandwidth in Hz), feedforward+kalman "
+        "(the residual observer's Q); --observer is the same option (default: kalman)",
     )
     tune.add_argument(
         "--trajectories",

@@ -4,7 +4,7 @@ A :class:`SearchSpace` lists the kind's tunable design parameters (:class:`Param
 name, unit, bounds, log or linear, integer), their values in the kind's default design
 on a nominal stage (the start of a search) and builds the compensator from a set of
 values. One builder per kind is registered in :data:`SPACES`; a kind without one (the
-feedforward kinds: their design is the stage's friction model, nothing to tune) is
+model feedforward: its design is the stage's friction model, nothing to tune) is
 refused by :func:`search_space`, naming the kinds that have one.
 
 ==================================================  ======================================
@@ -18,6 +18,8 @@ kind                                                tunable parameters
 ``kalman-sage-husa``                                the same Q + ``forgetting``
 ``dob``                                             ``bandwidth_hz``, ``order`` (Q-filter)
 ``eso``                                             ``bandwidth_hz``
+``feedforward+kalman``                              the residual observer's ``Q_x, Q_v,
+                                                    Q_F, Q_dF`` (the model is the stage's)
 ==================================================  ======================================
 
 Search coordinates (:meth:`SearchSpace.decode`): a log parameter moves in decades from its
@@ -37,6 +39,7 @@ import numpy as np
 from ._base import Compensator, registered
 from .dob import DisturbanceObserver
 from .eso import ExtendedStateObserver
+from .feedforward import FeedforwardKalman
 from .kalman import KalmanFrictionObserver
 from .schedules import CovarianceMatchingR, SageHusaR, VelocityScaledR
 
@@ -274,6 +277,25 @@ def _eso_space(kind: str, stage: Stage) -> SearchSpace:
     )
 
 
+def _feedforward_kalman_space(kind: str, stage: Stage) -> SearchSpace:
+    start = FeedforwardKalman.for_stage(stage)
+    params, values = _q_parameters(start.kalman)
+
+    def build(v: Mapping[str, float]) -> Compensator:
+        k = start.kalman
+        kalman = KalmanFrictionObserver(
+            k.mass,
+            k.force_constant,
+            k.period,
+            Q=np.array([v[p.name] for p in params]),
+            R=k.R,
+            r_schedule=k.r_schedule,
+        )
+        return dataclasses.replace(start, kalman=kalman)
+
+    return SearchSpace(kind, tuple(params), tuple(values), build)
+
+
 #: kind -> builder of its search space on a nominal stage
 SPACES: dict[str, Callable[[str, Stage], SearchSpace]] = {
     "kalman": _kalman_space,
@@ -283,6 +305,7 @@ SPACES: dict[str, Callable[[str, Stage], SearchSpace]] = {
     "kalman-sage-husa": _kalman_space,
     "dob": _dob_space,
     "eso": _eso_space,
+    "feedforward+kalman": _feedforward_kalman_space,
 }
 
 

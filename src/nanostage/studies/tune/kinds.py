@@ -30,6 +30,7 @@ from ...compensators import (
     CompensatorConfig,
     KalmanFrictionObserver,
     ObserverConfig,
+    registered,
 )
 from ...compensators.space import SearchSpace, search_space
 from ...control import PID
@@ -162,7 +163,8 @@ def tune_kind(
         try:
             built = space.build(values)
         except ValueError as exc:  # the design cannot reach these values
-            config = CompensatorConfig(kind, values) if kind in ("dob", "eso") else None
+            kalman = issubclass(registered()[kind], KalmanFrictionObserver)
+            config = None if kalman else CompensatorConfig(kind, values)
             value = UNSTABLE_PENALTY + 1.0
             ev = Evaluation(len(history), config, value, 10.0**value, False, str(exc), values)
             return record(ev)
@@ -215,9 +217,9 @@ def tune_kind(
         "start_bandwidth_hz": bandwidth(start),
         "best_bandwidth_hz": bandwidth(best),
         "bandwidth_definition": (
-            "largest pole of the stationary filter (KalmanFrictionObserver.bandwidth_hz)"
-            if isinstance(best.config, ObserverConfig)
-            else "-3 dB of force disturbance to estimate (nanostage.compensators.bandwidth)"
+            "-3 dB of force disturbance to estimate (nanostage.compensators.bandwidth)"
+            if kind in ("dob", "eso")
+            else "largest pole of the stationary filter (KalmanFrictionObserver.bandwidth_hz)"
         ),
         "skipped_unstable": sum(not e.stable for e in history),
         "rejected_by_analysis": sum(bool(e.rejected) for e in history),
