@@ -256,7 +256,8 @@ class ObserverConfig:
 class CompensatorConfig:
     """The tuned design parameters of a compensator that is not a Kalman observer.
 
-    ``compensator.toml`` (written by ``nanostage tune --compensator dob|eso``, read by
+    ``compensator.toml`` (written by ``nanostage tune --compensator KIND`` for ``dob``,
+    ``eso`` and ``feedforward+kalman``, read by
     ``--observer-config`` with the same ``--compensator``)::
 
         [compensator]
