@@ -3,17 +3,18 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
-from ...compensators import ObserverConfig
+from ...compensators import Compensator, ObserverConfig
 from ...control import PID
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
 from ...trajectory import Trajectory, point_to_point, sine
-from ..controllers import Controller, build_controller
+from ..controllers import Controller, build_controller, compensator_kinds
 from . import data
 
 
@@ -25,8 +26,10 @@ class RunSpec:
     ----------
     kind : str
         ``"sine"`` or ``"linear"``.
-    controller : Controller
-        PID alone, with the constant-R observer or with the velocity-scaled R.
+    controller : Controller or str
+        PID alone, with the constant-R observer or with the velocity-scaled R (the
+        paper's), or a registered compensator kind beside the PID (``"dob"``, ``"eso"``,
+        ...: :func:`~nanostage.studies.controllers.compensator_kinds`).
     frequency_hz : float
         Sine frequency (Hz); 0 for the linear move.
     amplitude_m : float
@@ -36,13 +39,20 @@ class RunSpec:
     """
 
     kind: str
-    controller: Controller
+    controller: Controller | str
     frequency_hz: float = 0.0
     amplitude_m: float = 0.0
     keep: bool = False
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "controller", Controller(self.controller))
+        label = str(self.controller)
+        if label in {c.value for c in Controller}:
+            object.__setattr__(self, "controller", Controller(label))
+        elif label not in compensator_kinds() or label == "none":
+            allowed = (*Controller, *compensator_kinds()[1:])
+            raise ValueError(f"controller must be one of {', '.join(allowed)}, got {label!r}")
+        else:
+            object.__setattr__(self, "controller", label)
 
     @property
     def name(self) -> str:
@@ -52,15 +62,56 @@ class RunSpec:
         return f"linear {self.controller}"
 
 
-def paper_runs() -> list[RunSpec]:
-    """The 24 sine runs and 3 linear-move runs of the paper, in the paper's order.
+#: the compensator kinds the paper's own runs already cover (constant R on the sines and
+#: the move, the velocity-scaled R on the move)
+PAPER_KINDS = ("kalman", "kalman-adaptive")
+
+
+def extra_kinds(compensators: Sequence[str] | str = PAPER_KINDS) -> tuple[str, ...]:
+    """The kinds of ``compensators`` that add runs beside the paper's controllers.
+
+    Parameters
+    ----------
+    compensators : sequence of str or ``"all"``
+        Registered compensator kinds; ``"all"`` for every one.
+
+    Returns
+    -------
+    tuple of str
+        The kinds, in the given order without repeats, less :data:`PAPER_KINDS` (whose
+        runs are the paper's own, ``pid+kf`` and ``pid+kf-adaptive``).
+
+    Raises
+    ------
+    ValueError
+        For an unknown kind, naming it and the allowed kinds.
+    """
+    kinds = compensator_kinds()[1:]
+    items = kinds if compensators == "all" else tuple(compensators)
+    bad = [k for k in items if k not in kinds]
+    if bad:
+        raise ValueError(
+            f"compensators must be 'all' or a list of {', '.join(kinds)}, got {', '.join(bad)}"
+        )
+    return tuple(k for k in dict.fromkeys(items) if k not in PAPER_KINDS)
+
+
+def paper_runs(compensators: Sequence[str] | str = PAPER_KINDS) -> list[RunSpec]:
+    """The 24 sine runs and 3 linear-move runs of the paper, in the paper's order, then
+    the same sines and move with each further compensator.
+
+    Parameters
+    ----------
+    compensators : sequence of str or ``"all"``
+        Compensator kinds (:func:`extra_kinds`); the paper's by default (no further runs).
 
     Returns
     -------
     list of RunSpec
         Sines (every frequency x amplitude, PID alone and with the constant-R observer),
-        then the linear move with the PID alone, constant R and adaptive R. The runs
-        whose signals the figures show are marked ``keep``.
+        then the linear move with the PID alone, constant R and adaptive R; then, per
+        further kind, its 12 sines and its move. The runs whose signals the figures show
+        are marked ``keep`` (the 0.5 Hz / 2000 nm sine and the move).
     """
     runs = [
         RunSpec("sine", c, f, a, keep=(f == 0.5 and a == 2e-6))
@@ -69,6 +120,13 @@ def paper_runs() -> list[RunSpec]:
         for c in (Controller.PID, Controller.PID_KF)
     ]
     runs += [RunSpec("linear", c, 0.0, data.LINEAR_DISTANCE_M, keep=True) for c in Controller]
+    for kind in extra_kinds(compensators):
+        runs += [
+            RunSpec("sine", kind, f, a, keep=(f == 0.5 and a == 2e-6))
+            for f in data.SINE_FREQUENCIES_HZ
+            for a in data.SINE_AMPLITUDES_M
+        ]
+        runs.append(RunSpec("linear", kind, 0.0, data.LINEAR_DISTANCE_M, keep=True))
     return runs
 
 
@@ -221,13 +279,6 @@ def run_one(
     RunOutcome
         Metrics (and the signals if ``spec.keep``).
     """
-    if spec.kind == "sine":
-        periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
-        ref = sine(
-            spec.amplitude_m, spec.frequency_hz, periods / spec.frequency_hz, stage.control_rate
-        )
-    else:
-        ref = linear_move(stage.control_rate)
     pid, compensator = build_controller(
         spec.controller,
         stage,
@@ -236,6 +287,63 @@ def run_one(
         adaptive=adaptive,
         pid_options=pid_options,
     )
+    return run_with(spec, stage, plant, pid, compensator, seed)
+
+
+def reference(spec: RunSpec, stage: Stage) -> Trajectory:
+    """The reference of a run, sampled at the nominal stage's control rate.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run.
+    stage : Stage
+        The nominal stage.
+
+    Returns
+    -------
+    Trajectory
+        One start-up and the evaluated periods of the sine, or :func:`linear_move`.
+    """
+    if spec.kind == "sine":
+        periods = data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS
+        return sine(
+            spec.amplitude_m, spec.frequency_hz, periods / spec.frequency_hz, stage.control_rate
+        )
+    return linear_move(stage.control_rate)
+
+
+def run_with(
+    spec: RunSpec,
+    stage: Stage,
+    plant: Stage,
+    pid: PID,
+    compensator: Compensator | None,
+    seed: int,
+) -> RunOutcome:
+    """Simulate one spec on ``plant`` with a PID and a compensator already designed.
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The run (its ``controller`` only labels it here).
+    stage : Stage
+        The nominal stage (the reference's rate).
+    plant : Stage
+        The stage simulated.
+    pid : PID
+        The feedback controller.
+    compensator : Compensator or None
+        Fed forward beside the PID (designed on ``stage``, e.g. a tuning candidate).
+    seed : int
+        Noise seed.
+
+    Returns
+    -------
+    RunOutcome
+        Metrics (and the signals if ``spec.keep``).
+    """
+    ref = reference(spec, stage)
     start = metric_start(spec)
     result = simulate(plant, ref, pid, compensator, seed=seed, metric_start=start)
     return RunOutcome(
