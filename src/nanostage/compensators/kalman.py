@@ -266,8 +266,8 @@ class KalmanFrictionObserver(Compensator):
 
         The layout is that of :func:`nanostage.compensators._kernels.kalman.kalman_step`:
         the scaled ``F, B, Q``, the scaling ``d``, the nominal ``k_A`` and the R schedule;
-        the scaled ``x0`` (its position shifted by ``initial_position``), ``P0``, a work
-        array and the schedule's state.
+        the scaled ``x0`` (its position shifted by ``initial_position``), ``P0`` and the
+        schedule's state.
 
         Parameters
         ----------
@@ -286,7 +286,7 @@ class KalmanFrictionObserver(Compensator):
         x0[0] += check.finite("initial_position", initial_position, "m")
         params = np.concatenate((Fs.ravel(), Bs, Qs.ravel(), d, [self.force_constant], r))
         state = np.concatenate(
-            (x0 / d, (P0 / np.outer(d, d)).ravel(), np.zeros(16), self.r_schedule.initial_state())
+            (x0 / d, (P0 / np.outer(d, d)).ravel(), self.r_schedule.initial_state())
         )
         return self.code, params, state
 
