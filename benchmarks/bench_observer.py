@@ -22,6 +22,9 @@ variant), over the 100,000 periods of a closed-loop trace of the headline run (i
   generated source included in a small harness), its friction estimates compared with
   the kernel's bit for bit.
 
+A last line counts the arguments for which ``pow(x, 2.0)`` differs from ``x * x``
+(the velocity-scaled law's cost is its ``pow`` call).
+
 Every variant's friction estimates are checked against the trace's
 (``SimulationResult.friction_estimate``, the loop's own): the benchmark times the
 computation the loop does.
@@ -243,6 +246,18 @@ def flat_loop(p, s, u, y, v, out):
         out[k] = x2 * d2
 
 
+@njit(cache=True)
+def pow2_differs(x, exponent):
+    """How many ``x`` have ``x ** exponent`` (libm ``pow``, as the velocity-scaled law
+    calls it: the exponent a run-time value) != ``x * x`` (correctly rounded), for
+    ``exponent = 2.0``."""
+    n = 0
+    for i in range(x.size):
+        if x[i] ** exponent != x[i] * x[i]:
+            n += 1
+    return n
+
+
 # -- timing -----------------------------------------------------------------------------
 def timed(func) -> tuple[float, float]:
     """Wall and CPU time (s) of one call."""
@@ -352,6 +367,12 @@ def main() -> int:
         case(
             tmp, "velocity-scaled R (adaptive)", stage, pid, AdaptiveKalmanObserver.for_stage(stage)
         )
+    # why the velocity-scaled law keeps its pow call for exponent 2
+    x = np.random.default_rng(0).random(1_000_000) * 10.0
+    print(
+        f"pow(x, 2.0) != x * x for {pow2_differs(x, 2.0)} of {x.size} uniform x in [0, 10): "
+        "the law keeps pow (x * x would change the adaptive runs' last bits)"
+    )
     return 0
 
 
