@@ -57,8 +57,8 @@ def ieee_div(a, b):
 
     The same quotient as ``/``, bit for bit; only numba's zero-division check is left
     out. That check's raise path keeps the reference counting of the arrays of a loop
-    that inlines this kernel (an atomic increment and decrement per array and step):
-    with it, the observer step cost 100 ns instead of 44 (``benchmarks/bench_observer.py``).
+    that inlines this kernel (an atomic increment and decrement per array and step): most
+    of what the written-out step saved (docs/observer.md, "Speed").
     Inside the loop a zero divisor (impossible with validated parameters) gives a
     non-finite estimate, which the loop reports as a diverged run.
     """
