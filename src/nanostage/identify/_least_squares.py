@@ -74,7 +74,16 @@ def solve(problem: FitProblem, data: np.ndarray, max_nfev: int):
         The SI values in the order of ``names``.
     """
     from scipy.optimize import least_squares
+    from threadpoolctl import threadpool_limits
 
+    # one BLAS thread: the solver's SVD of a tall, narrow Jacobian (samples x parameters)
+    # gains nothing from threads, and on a busy machine OpenBLAS's spinning threads made
+    # each one 20x slower (50 ms against 2.5 ms for 12,420 x 8, benchmarks/bench_commands.py)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _solve(problem, data, max_nfev, least_squares)
+
+
+def _solve(problem: FitProblem, data: np.ndarray, max_nfev: int, least_squares):
     p0 = np.clip(problem.p0, problem.lower, problem.upper)
 
     def resid(p):
