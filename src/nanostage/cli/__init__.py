@@ -34,6 +34,20 @@ COMMANDS = (
     "_identify",
     "_export",
 )
+#: each subcommand's name on the command line and its module (``tests/test_cli_latency.py``
+#: holds it to what each module registers)
+MODULES = {
+    "simulate": "_simulate",
+    "reproduce": "_reproduce",
+    "tune": "_tune",
+    "analyze": "_analyze",
+    "compare": "_compare",
+    "sweep": "_sweep",
+    "friction-tour": "_friction_tour",
+    "estimate": "_estimate",
+    "identify": "_identify",
+    "export-c": "_export",
+}
 
 __all__ = [
     "EXIT_SIGINT",
@@ -67,23 +81,50 @@ EXIT_SIGINT = 128 + signal.SIGINT
 EXIT_SIGTERM = 128 + signal.SIGTERM
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
     """The argument parser of ``nanostage`` with its subcommands.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments it will parse. When they start with a subcommand's name, only that
+        subcommand is registered: registering one imports what its options list (the
+        compensator kinds, the presets, the studies' defaults), and a run of ``nanostage
+        simulate`` need not import what ``reproduce`` or ``sweep`` would. Anything else
+        (``--help``, ``--version``, a misspelt name, nothing) gets every subcommand, so
+        ``nanostage --help`` and its errors list them all.
 
     Returns
     -------
     argparse.ArgumentParser
         Parser whose ``error`` raises :class:`UsageError` instead of exiting.
     """
+    import argparse
     import importlib
 
-    from .._version import __version__
     from ._common import Parser
 
+    class Version(argparse.Action):
+        """``--version``: the version is read (importlib.metadata, ~40 ms) only when asked."""
+
+        def __call__(self, parser, namespace, values, option_string=None):
+            from .._version import __version__
+
+            print(f"nanostage {__version__}")  # on standard output, as argparse's own
+            parser.exit()
+
     parser = Parser(prog="nanostage", description=DESCRIPTION, epilog=EPILOG)
-    parser.add_argument("--version", action="version", version=f"nanostage {__version__}")
+    parser.add_argument(
+        "--version",
+        action=Version,
+        nargs=0,
+        default=argparse.SUPPRESS,
+        help="show program's version number and exit",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
-    for name in COMMANDS:
+    first = argv[0] if argv else None
+    modules = (MODULES[first],) if first in MODULES else COMMANDS
+    for name in modules:
         importlib.import_module(f"{__name__}.{name}").add_parser(sub)
     return parser
 
@@ -113,10 +154,9 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
         previous = {s: signal.signal(s, handle) for s in (signal.SIGINT, signal.SIGTERM)}
         sys.unraisablehook = unraisable_hook
     try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        parser = build_parser()
+        _agg_backend()
+        argv = sys.argv[1:] if argv is None else list(argv)
+        parser = build_parser(argv)
         args = parser.parse_args(argv)
         func: Callable[[argparse.Namespace], int] = args.func
         return func(args)
@@ -147,6 +187,18 @@ def main(argv: Sequence[str] | None = None, *, program: bool = False) -> int:
             signal.signal(signum, signal.SIG_IGN if program else handler)
         if previous and not program:
             sys.unraisablehook = previous_hook
+
+
+def _agg_backend() -> None:
+    """Figures are drawn off-screen (Agg) whatever backend the user's setup names; without
+    importing matplotlib here (~0.15 s) for commands that draw nothing."""
+    import os
+
+    if "matplotlib" in sys.modules:
+        sys.modules["matplotlib"].use("Agg")
+    else:
+        # read by matplotlib when it is first imported (its rcParams["backend"])
+        os.environ["MPLBACKEND"] = "Agg"
 
 
 def _one_line(message: object) -> str:

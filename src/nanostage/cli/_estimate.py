@@ -258,8 +258,6 @@ def force_constant_for(log, value: float | None) -> float | None:
 
 
 def _cmd_estimate(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
     from .._version import __version__
     from ..identify.estimate import estimate
     from ..identify.figures import plot_friction_time, plot_presliding, plot_stribeck
@@ -286,7 +284,7 @@ def _cmd_estimate(args: argparse.Namespace) -> int:
                 fig.savefig(out / name, dpi=110)
     finally:
         for fig in figures.values():
-            plt.close(fig)
+            fig.clear()  # pyplot-free figures: nothing to close
     print_warnings(findings)
     print(
         f"{log.source}: {log.n_samples} samples at {1 / log.period:g} Hz; friction RMS "

@@ -71,8 +71,6 @@ def _check_decimate(args: argparse.Namespace, log) -> None:
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
     from .._version import __version__
     from ..identify.figures import (
         plot_dynamic_fit,
@@ -145,7 +143,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             )
     finally:
         for _, fig in figures.values():
-            plt.close(fig)
+            fig.clear()  # pyplot-free figures: nothing to close
     print_warnings(warnings)
     v = ident.idim.values
     print(

@@ -116,8 +116,6 @@ def _reference(args: argparse.Namespace, rate: float):
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import matplotlib.pyplot as plt
-
     from .._version import __version__
     from ..control import PID
     from ..io import atomic_write_text, staged_directory
@@ -182,7 +180,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         head = f"{label}, PID" + ("" if observer is None else f" + observer ({args.observer})")
         fig.axes[0].set_title(f"{head}\n{fig.axes[0].get_title()}".strip(), fontsize=10)
         fig.savefig(out / "tracking.png", dpi=110)
-        plt.close(fig)
+        fig.clear()  # a pyplot-free figure: nothing to close
     nrmse = summary["nrmse_percent"]
     nrmse_text = "n/a" if nrmse is None else f"{nrmse:.3g} %"
     cycle = "no"

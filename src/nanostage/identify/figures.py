@@ -5,6 +5,10 @@ fit, a validation); the only evaluation here is of an identified model's steady-
 curve on a grid for display. A :class:`~nanostage.identify.estimate.FrictionEstimate`
 draws itself through this module (``.plot()``), so the estimate is taken as it comes,
 without importing its class.
+
+The figures are pyplot-free (:func:`nanostage.report.plotting.new_figure`: a plain Figure
+on an Agg canvas with margins fixed in inches): no pyplot import, no constrained-layout
+pass measuring every tick label twice, nothing left open in pyplot's figure list.
 """
 
 from __future__ import annotations
@@ -27,11 +31,11 @@ def _thin(n: int, limit: int = MAX_POINTS) -> slice:
 
 
 def _axes(ax, figsize=(6.5, 4.5)):
-    import matplotlib.pyplot as plt
-
     if ax is None:
-        fig, ax = plt.subplots(figsize=figsize, constrained_layout=True)
-        return fig, ax
+        from ..report.plotting import new_figure
+
+        fig, axes = new_figure(figsize, 1, 1)
+        return fig, axes[0, 0]
     return ax.figure, ax
 
 
@@ -218,10 +222,11 @@ def plot_estimate(est):
     matplotlib.figure.Figure
         Friction over time (top), versus velocity and versus displacement (bottom).
     """
-    import matplotlib.pyplot as plt
+    from ..report.plotting import new_figure
 
-    fig = plt.figure(figsize=(11, 8), constrained_layout=True)
-    grid = fig.add_gridspec(2, 2)
+    fig, axes = new_figure((11, 8), 1, 1)
+    fig.delaxes(axes[0, 0])  # the fixed margins of new_figure, a grid of its own
+    grid = fig.add_gridspec(2, 2, hspace=0.3, wspace=0.25)
     plot_friction_time(est, fig.add_subplot(grid[0, :]))
     plot_stribeck(est, ax=fig.add_subplot(grid[1, 0]))
     plot_presliding(est, ax=fig.add_subplot(grid[1, 1]))
@@ -241,9 +246,10 @@ def plot_idim(idim: IDIMResult):
     matplotlib.figure.Figure
         Two panels sharing the time axis.
     """
-    import matplotlib.pyplot as plt
+    from ..report.plotting import new_figure
 
-    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6), sharex=True, constrained_layout=True)
+    fig, axes = new_figure((10, 6), 2, 1, sharex=True)
+    a, b = axes[:, 0]
     a.plot(idim.time, idim.force, lw=0.6, color="0.5", label="measured")
     a.plot(idim.time, idim.predicted, lw=0.8, color="C0", label="IDIM-LS model")
     a.set_ylabel("force (N)")
@@ -304,12 +310,10 @@ def plot_validation(validations: dict[str, Validation]):
     matplotlib.figure.Figure
         One panel per model.
     """
-    import matplotlib.pyplot as plt
+    from ..report.plotting import new_figure
 
     n = max(len(validations), 1)
-    fig, axes = plt.subplots(
-        n, 1, figsize=(10, 2.6 * n), sharex=True, squeeze=False, constrained_layout=True
-    )
+    fig, axes = new_figure((10, 2.6 * n), n, 1, sharex=True)
     for ax, (name, val) in zip(axes[:, 0], validations.items(), strict=False):
         ax.plot(val.time, val.measured, lw=0.6, color="0.5", label="measured")
         ax.plot(val.time, val.predicted, lw=0.7, color="C0", label="predicted")

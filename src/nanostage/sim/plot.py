@@ -1,6 +1,9 @@
 """Drawing one closed-loop run: the tracking plot and min/max thinning of long traces.
 
 Plotting only: both functions draw from the arrays they are handed and compute no physics.
+A new tracking figure is pyplot-free (a plain Figure on an Agg canvas, margins fixed in
+inches): no pyplot import and no constrained-layout pass, which measured every tick label
+twice and took about half of its rendering time.
 """
 
 from __future__ import annotations
@@ -99,6 +102,26 @@ def nrmse_text(value: float | None) -> str:
     return f"{value:.3g} %"
 
 
+def _new_figure():
+    """The tracking figure, 8 x 5.5 in, two axes sharing time, margins in inches."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    width, height = 8.0, 5.5
+    fig = Figure(figsize=(width, height))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(2, 1, sharex=True)
+    # room for the tick labels and axis labels, and for a two-line title on top
+    fig.subplots_adjust(
+        left=0.85 / width,
+        right=1.0 - 0.15 / width,
+        bottom=0.5 / height,
+        top=1.0 - 0.5 / height,
+        hspace=0.06,
+    )
+    return fig, axes
+
+
 def _window_limit(t, e, start: float) -> float | None:
     """1.1 x the largest |error| at ``t >= start`` (None if there is none)."""
     import numpy as np
@@ -142,10 +165,8 @@ def draw_tracking(
     matplotlib.figure.Figure
         The figure.
     """
-    import matplotlib.pyplot as plt
-
     if axes is None:
-        fig, axes = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5), constrained_layout=True)
+        fig, axes = _new_figure()
     else:
         fig = axes[0].figure
     ax_x, ax_e = axes

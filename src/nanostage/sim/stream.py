@@ -91,7 +91,10 @@ class _FileTrace:
     def __call__(self, chunk: dict[str, np.ndarray]) -> None:
         if self.kind == ".csv":
             data = np.column_stack([chunk[n] for n in SIGNALS])
-            np.savetxt(self.handle, data, delimiter=",", fmt="%.10g")
+            # what np.savetxt(fmt="%.10g", delimiter=",") writes, in one formatting call
+            # for the chunk instead of one per row: a third less time, the same bytes
+            row = ",".join(["%.10g"] * data.shape[1]) + "\n"
+            self.handle.write((row * data.shape[0]) % tuple(data.ravel().tolist()))
         else:
             names = [column_name(n, u) for n, u in SIGNALS.items()]
             table = self.pa.table(dict(zip(names, (chunk[n] for n in SIGNALS), strict=True)))

@@ -6,9 +6,39 @@
 :data:`~nanostage.studies.suite.STUDIES` lists the ones ``nanostage reproduce`` runs.
 """
 
-from ._study import Setup, Side, Study, StudyResult  # noqa: F401 - the protocol, see _study
-from .controllers import DEFAULT_BANDWIDTH_HZ, Controller, build_controller
-from .suite import STUDIES, Reproduced, progress_steps, reproduce, side_from_preset
+import importlib
+from typing import Any
+
+# The names load on first use (PEP 562): ``from nanostage.studies.controllers import ...``
+# (what ``nanostage simulate`` needs) does not import every study, its figures and the
+# report.
+_NAMES = {
+    "Setup": "._study",
+    "Side": "._study",
+    "Study": "._study",
+    "StudyResult": "._study",
+    "DEFAULT_BANDWIDTH_HZ": ".controllers",
+    "Controller": ".controllers",
+    "build_controller": ".controllers",
+    "STUDIES": ".suite",
+    "Reproduced": ".suite",
+    "progress_steps": ".suite",
+    "reproduce": ".suite",
+    "side_from_preset": ".suite",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _NAMES:
+        value = getattr(importlib.import_module(_NAMES[name], __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_NAMES))
+
 
 __all__ = [
     "DEFAULT_BANDWIDTH_HZ",
