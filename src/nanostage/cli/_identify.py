@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from ._common import (
     Progress,
@@ -70,6 +72,14 @@ def _check_decimate(args: argparse.Namespace, log) -> None:
         )
 
 
+def _draw(job: tuple[Callable[..., Any], tuple, Path]) -> Path:
+    """Draw one figure and write it as PNG (a worker of :func:`_cmd_identify`)."""
+    from ..report.plotting import save_png
+
+    func, fargs, path = job
+    return save_png(func(*fargs), path)
+
+
 def _cmd_identify(args: argparse.Namespace) -> int:
     from .._version import __version__
     from ..identify.figures import (
@@ -84,6 +94,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from ..identify.plausibility import friction_against_weight
     from ..identify.report import write_identification_report
     from ..io import atomic_write_text, staged_directory
+    from ..parallel import parallel_map
 
     steps = Progress(0, "identify")
 
@@ -109,41 +120,50 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         stage = ident.stage(args.model)
     steps.note("figures and report")
     est = ident.estimate
-    figures: dict[str, tuple[str, object]] = {}
-    try:
-        figures["IDIM-LS: measured and modelled force"] = ("idim.png", plot_idim(ident.idim))
-        figures["Friction vs velocity with the fitted models"] = (
+    # caption -> (file, drawing function, its arguments); drawn in the staged folder
+    figures: dict[str, tuple[str, Callable[..., Any], tuple]] = {
+        "IDIM-LS: measured and modelled force": ("idim.png", plot_idim, (ident.idim,)),
+        "Friction vs velocity with the fitted models": (
             "stribeck.png",
-            plot_stribeck(est, ident.fits),
-        )
-        figures["Friction around reversals"] = ("presliding.png", plot_presliding(est))
-        figures["Friction over time"] = ("friction_time.png", plot_friction_time(est))
-        for name in ("lugre", "gms"):
-            if name in ident.fits:
-                figures[f"{name} fit over time"] = (
-                    f"fit_{name}.png",
-                    plot_dynamic_fit(ident.fits[name]),
-                )
-        if ident.validations:
-            figures["Cross-validation"] = ("validation.png", plot_validation(ident.validations))
-        warnings = [command_signal_warning(args, log), friction_against_weight(ident.idim)]
-        with staged_directory(args.out) as out:
-            atomic_write_text(out / "identification.json", ident.to_json())
-            stage.to_toml(out / "stage.toml")
-            est.config.to_toml(out / "observer.toml")
-            for fname, fig in figures.values():
-                fig.savefig(out / fname, dpi=110)
-            write_identification_report(
-                out / "report.html",
-                ident,
-                {caption: out / fname for caption, (fname, _) in figures.items()},
-                args.model,
-                [w for w in warnings if w],
-                meta=f"nanostage {__version__}",
+            plot_stribeck,
+            (est, ident.fits),
+        ),
+        "Friction around reversals": ("presliding.png", plot_presliding, (est,)),
+        "Friction over time": ("friction_time.png", plot_friction_time, (est,)),
+    }
+    for name in ("lugre", "gms"):
+        if name in ident.fits:
+            figures[f"{name} fit over time"] = (
+                f"fit_{name}.png",
+                plot_dynamic_fit,
+                (ident.fits[name],),
             )
-    finally:
-        for _, fig in figures.values():
-            fig.clear()  # pyplot-free figures: nothing to close
+    if ident.validations:
+        figures["Cross-validation"] = ("validation.png", plot_validation, (ident.validations,))
+    warnings = [command_signal_warning(args, log), friction_against_weight(ident.idim)]
+    with staged_directory(args.out) as out:
+        atomic_write_text(out / "identification.json", ident.to_json())
+        stage.to_toml(out / "stage.toml")
+        est.config.to_toml(out / "observer.toml")
+        # the figures are independent: drawn by forked workers, one per CPU (rendering is
+        # most of their cost; each worker gets only its figure's data). matplotlib is
+        # imported here first, once, for the workers to inherit: imported by each, on a
+        # busy machine, it cost more than the parallel drawing saved.
+        import matplotlib.backends.backend_agg
+        import matplotlib.figure  # noqa: F401
+
+        parallel_map(
+            _draw,
+            [(func, fargs, out / fname) for fname, func, fargs in figures.values()],
+        )
+        write_identification_report(
+            out / "report.html",
+            ident,
+            {caption: out / fname for caption, (fname, _, _) in figures.items()},
+            args.model,
+            [w for w in warnings if w],
+            meta=f"nanostage {__version__}",
+        )
     print_warnings(warnings)
     v = ident.idim.values
     print(
@@ -159,7 +179,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
                 f"; validation RMS error {val.rms_error:.4g} N ({100 * val.relative_error:.2f} %)"
             )
         print(line)
-    names = ", ".join(fname for fname, _ in figures.values())
+    names = ", ".join(fname for fname, _, _ in figures.values())
     print(
         f"wrote {args.out}/: identification.json, stage.toml ({args.model} model), "
         f"observer.toml, report.html and {len(figures)} figures ({names})"
