@@ -194,11 +194,11 @@ def _agg_backend() -> None:
     importing matplotlib here (~0.15 s) for commands that draw nothing."""
     import os
 
-    if "matplotlib" in sys.modules:
-        sys.modules["matplotlib"].use("Agg")
-    else:
-        # read by matplotlib when it is first imported (its rcParams["backend"])
-        os.environ["MPLBACKEND"] = "Agg"
+    # read by matplotlib when it is first imported (its rcParams["backend"])
+    os.environ["MPLBACKEND"] = "Agg"
+    use = getattr(sys.modules.get("matplotlib"), "use", None)
+    if use is not None:  # imported already (a program calling main())
+        use("Agg")
 
 
 def _one_line(message: object) -> str:
