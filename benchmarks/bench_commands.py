@@ -13,7 +13,9 @@ which runs the whole study twice), ``nanostage identify`` on the EMPS log <= 3 s
 command of docs/validation.md; skipped when the data are absent: ``--data DIR`` or
 ``NANOSTAGE_DATA``, default ``../shared/data`` beside the repository).
 
-Run: ``.venv/bin/python benchmarks/bench_commands.py [--runs 3] [--only simulate,identify]``
+Run: ``.venv/bin/python benchmarks/bench_commands.py [--runs 3] [--only simulate,identify]``;
+``--python OTHER/.venv/bin/python`` times another checkout's install the same way (a
+before/after comparison: run both in one session, one after the other).
 """
 
 from __future__ import annotations
@@ -32,6 +34,11 @@ PY = sys.executable
 
 def _nanostage(*args: str) -> list[str]:
     return [PY, "-m", "nanostage.cli", *args]
+
+
+def _use(python: str) -> None:
+    global PY
+    PY = python
 
 
 def _emps(data: Path) -> Path:
@@ -106,7 +113,9 @@ def main() -> None:
         default=Path(os.environ.get("NANOSTAGE_DATA", ROOT.parent / "shared" / "data")),
         help="folder holding emps/DATA_EMPS.mat",
     )
+    parser.add_argument("--python", default=sys.executable, help="interpreter to time")
     args = parser.parse_args()
+    _use(args.python)
     words = [w for w in args.only.split(",") if w]
     counter = [0]
     rows = []
@@ -123,7 +132,7 @@ def main() -> None:
             rows.append((name, target, min(times), max(times)))
     base = {name: best for name, _, best, _ in rows[:2]}
     numpy_s = base.get("python -c 'import numpy'") or float("nan")
-    print(f"warm wall time per process, best (worst) of {args.runs} after one warm-up")
+    print(f"{PY}: warm wall time per process, best (worst) of {args.runs} after one warm-up")
     print(f"{'command':<28} {'best s':>7} {'worst s':>7} {'x numpy':>8} {'target':>7}")
     for name, target, best, worst in rows:
         if best is None:
