@@ -14,8 +14,9 @@ command of docs/validation.md; skipped when the data are absent: ``--data DIR`` 
 ``NANOSTAGE_DATA``, default ``../shared/data`` beside the repository).
 
 Run: ``.venv/bin/python benchmarks/bench_commands.py [--runs 3] [--only simulate,identify]``;
-``--python OTHER/.venv/bin/python`` times another checkout's install the same way (a
-before/after comparison: run both in one session, one after the other).
+``--compare OTHER/.venv/bin/python`` runs every command alternately with another
+checkout's install (a before/after comparison under the same load; its column
+``other/this`` is the speed-up).
 """
 
 from __future__ import annotations
@@ -113,35 +114,58 @@ def main() -> None:
         default=Path(os.environ.get("NANOSTAGE_DATA", ROOT.parent / "shared" / "data")),
         help="folder holding emps/DATA_EMPS.mat",
     )
-    parser.add_argument("--python", default=sys.executable, help="interpreter to time")
+    parser.add_argument(
+        "--compare",
+        metavar="PYTHON",
+        default=None,
+        help="another checkout's interpreter (e.g. ../main/.venv/bin/python): each command "
+        "runs alternately with it and with this one, so both meet the same load",
+    )
     args = parser.parse_args()
-    _use(args.python)
     words = [w for w in args.only.split(",") if w]
+    pythons = [sys.executable] + ([args.compare] if args.compare else [])
     counter = [0]
-    rows = []
+    rows = []  # (name, target, {python: [times]})
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for name, target, argv in commands(args.data):
+        for index, (name, target, _) in enumerate(commands(args.data)):
             if words and target is not None and not any(w in name for w in words):
                 continue
-            if argv is None:
-                rows.append((name, target, None, None))
+            argvs = {}
+            for py in pythons:
+                _use(py)
+                argvs[py] = commands(args.data)[index][2]
+            if argvs[pythons[0]] is None:
+                rows.append((name, target, None))
                 continue
-            run_once(argv, work, counter)  # warm-up: numba cache, file cache
-            times = [run_once(argv, work, counter) for _ in range(args.runs)]
-            rows.append((name, target, min(times), max(times)))
-    base = {name: best for name, _, best, _ in rows[:2]}
-    numpy_s = base.get("python -c 'import numpy'") or float("nan")
-    print(f"{PY}: warm wall time per process, best (worst) of {args.runs} after one warm-up")
-    print(f"{'command':<28} {'best s':>7} {'worst s':>7} {'x numpy':>8} {'target':>7}")
-    for name, target, best, worst in rows:
-        if best is None:
+            for py in pythons:
+                run_once(argvs[py], work, counter)  # warm-up: numba cache, file cache
+            times: dict[str, list[float]] = {py: [] for py in pythons}
+            for _ in range(args.runs):
+                for py in pythons:
+                    times[py].append(run_once(argvs[py], work, counter))
+            rows.append((name, target, times))
+    numpy_s = {py: min(rows[1][2][py]) for py in pythons}
+    print(f"warm wall time per process, best (worst) of {args.runs} after one warm-up")
+    for py in pythons:
+        print(f"  {'this' if py == sys.executable else 'other'}: {py}")
+    head = f"{'command':<28} {'best s':>7} {'worst s':>7} {'x numpy':>8}"
+    if args.compare:
+        head += f" {'other s':>8} {'other/this':>10}"
+    print(head + f" {'target':>7}")
+    this = pythons[0]
+    for name, target, times in rows:
+        if times is None:
             print(f"{name:<28} skipped: no {_emps(args.data)}")
             continue
-        verdict = ""
+        best, worst = min(times[this]), max(times[this])
+        line = f"{name:<28} {best:7.2f} {worst:7.2f} {best / numpy_s[this]:8.1f}"
+        if args.compare:
+            other = min(times[args.compare])
+            line += f" {other:8.2f} {other / best:10.2f}"
         if target is not None:
-            verdict = f"<= {target:g} s: {'met' if best <= target else 'NOT met'}"
-        print(f"{name:<28} {best:7.2f} {worst:7.2f} {best / numpy_s:8.1f} {verdict}")
+            line += f" <= {target:g} s: {'met' if best <= target else 'NOT met'}"
+        print(line)
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 
