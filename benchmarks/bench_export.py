@@ -236,10 +236,11 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> None:
             result.friction,
             result.friction_estimate,
             result.innovation,
+            result.nis,
         )
         dx = np.max(np.abs(tr[:, _loop.T_X] - result.position))
         same = np.array_equal(tr, np.column_stack(signals))
-        print(f"  trajectories: max |x_twin - x| {dx:.3g} m, all 8 signals bit-identical: {same}")
+        print(f"  trajectories: max |x_twin - x| {dx:.3g} m, all 9 signals bit-identical: {same}")
     else:
         # the float32 controller in the same closed loop (same twin noise)
         _, _, _, tr32 = run_twin(tmp, stage, pid, obs, ref, "float32", 1)

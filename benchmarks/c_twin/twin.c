@@ -22,7 +22,7 @@
 #include "nanostage_controller.c"
 #include "plant.h"
 
-enum { T_REF, T_X, T_Y, T_V, T_U, T_F, T_FHAT, T_INNOV, N_TRACE };
+enum { T_REF, T_X, T_Y, T_V, T_U, T_F, T_FHAT, T_INNOV, T_NIS, N_TRACE };
 enum { OK = 0, DIVERGED = 1, SATURATED = 2, INTEGRATION = 3 };
 #define FLIP_LIMIT 16
 #define FLIP_AT_DIVERGENCE 3
@@ -155,6 +155,7 @@ static int closed_loop(const double *h, const double *fp, double *fs, const doub
         row[T_F] = f;
         row[T_FHAT] = c.f_hat;
         row[T_INNOV] = c.innovation;
+        row[T_NIS] = c.nis;
         for (i = 0; i < ratio; ++i) {
             double f_base = ka * (u + offset);
             double meas;
