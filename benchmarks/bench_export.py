@@ -26,6 +26,14 @@ Run: ``.venv/bin/python benchmarks/bench_export.py``
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread, set before numpy loads: simulate's verdicts take dot products over the
+# whole run, after which OpenBLAS leaves its worker thread spinning; that thread's CPU
+# time (and on 2 cores its competition) lands on whatever is timed next: +50 % on the
+# compiled loop timed right after a simulate call, measured on this machine.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import shutil
 import subprocess
 import sys

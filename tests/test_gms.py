@@ -331,12 +331,14 @@ def test_slipping_element_is_frozen_at_zero_velocity_and_resumes():
     # the opposite direction makes it stick (Lampaert et al. 2003)
     v = legs((100, 1e-3), (50, 0.0))
     f, states = run(STRIBECK, v, 1e-4)
-    np.testing.assert_array_equal(states[-1], states[99])
-    assert np.all(states[-1, 4:] == 1.0)
+    # state [z, mode, dz/dt] per element: frozen means z and mode kept, rate 0
+    np.testing.assert_array_equal(states[-1, :8], states[99, :8])
+    assert np.all(states[-1, 4:8] == 1.0) and np.all(states[-1, 8:] == 0.0)
     assert f[-1] == pytest.approx(sum(k * z for k, z in zip(K, states[99, :4], strict=True)))
     s = states[-1].copy()
     _kernels.step(STRIBECK.code, STRIBECK.pack(), s, -1e-6, math.nan, 1e-4)
-    assert np.all(s[4:] == 0.0)
+    # sticking again: dz/dt = v
+    assert np.all(s[4:8] == 0.0) and np.all(s[8:] == -1e-6)
     np.testing.assert_allclose(s[:4], states[-1, :4] - 1e-10, rtol=0, atol=1e-22)
 
 
@@ -613,7 +615,7 @@ def check_bounded(model: GMS, velocity: np.ndarray, dt: float) -> None:
     assert np.all(np.isfinite(force)) and np.all(np.isfinite(states))
     cap = np.array(model.fractions) * model.static_force
     assert np.all(np.abs(states[:, :n] * np.array(model.stiffnesses)) <= cap * (1 + 1e-12))
-    assert np.all(np.isin(states[:, n:], (-1.0, 0.0, 1.0)))
+    assert np.all(np.isin(states[:, n : 2 * n], (-1.0, 0.0, 1.0)))
     bound = np.array([force_bound(model, v) for v in velocity])
     assert np.all(np.abs(force) <= bound * (1 + 1e-12))
 
@@ -693,7 +695,7 @@ def test_parameters_stored_as_tuples_frozen_hashable_and_packed():
     assert hash(model) == hash(GMS(K, ALPHA, 1.0, FS, 1e-4, attraction=300.0))
     with pytest.raises(AttributeError):
         model.coulomb_force = 2.0  # type: ignore[misc]
-    assert model.n_states == 8 and model.initial_state().shape == (8,)
+    assert model.n_states == 12 and model.initial_state().shape == (12,)
     p = model.pack()
     assert p.dtype == np.float64 and p.size == 7 + 4 * 4
     np.testing.assert_array_equal(p[:7], [4, 1.0, FS, 1e-4, 2.0, 300.0, 0.0])

@@ -50,7 +50,8 @@ double ns_step_lugre(const double *p, double *s, double v, double dt)
 }
 
 /* GMS, p = [N, Fc, Fs, vs, delta, C, sigma2, k.., alpha.., d.., alpha/k..],
-   s = [z.., mode..]; every case computed and selected, as in the Python kernel */
+   s = [z.., mode.., dz/dt..]; every case computed and selected, as in the Python kernel,
+   and the same two loops: the element updates, then the force summed in element order */
 double ns_step_gms(const double *p, double *s, double v, double dt)
 {
     const int n = (int)p[0];
@@ -65,7 +66,8 @@ double ns_step_gms(const double *p, double *s, double v, double dt)
     const double *alpha_over_k = p + 7 + 3 * n;
     double *z = s;
     double *mode = s + n;
-    double force = p[6] * v;
+    double *zd = s + 2 * n;
+    double force;
     int i;
     for (i = 0; i < n; ++i) {
         const double limit = alpha_over_k[i] * g;
@@ -81,11 +83,13 @@ double ns_step_gms(const double *p, double *s, double v, double dt)
         const int beyond = moving & (sv * zi >= limit);
         const double z_stick = beyond ? z_slip : (reach ? target : z_free);
         const double zd_stick = beyond ? zd_slip : (reach ? 0.0 : v);
-        const double z_new = stick ? z_stick : (moving ? z_slip : zi);
-        const double zdot = stick ? zd_stick : (moving ? zd_slip : 0.0);
-        z[i] = z_new;
+        z[i] = stick ? z_stick : (moving ? z_slip : zi);
+        zd[i] = stick ? zd_stick : (moving ? zd_slip : 0.0);
         mode[i] = stick ? (reach ? sv : 0.0) : mi;
-        force += k[i] * z_new + d[i] * zdot;
+    }
+    force = p[6] * v;
+    for (i = 0; i < n; ++i) {
+        force += k[i] * z[i] + d[i] * zd[i];
     }
     return force;
 }

@@ -114,7 +114,7 @@ class GMS(StribeckSliding, FrictionModel):
     >>> model = GMS((2e5, 1e5), (0.5, 0.5), coulomb_force=1.0, static_force=1.5,
     ...             stribeck_velocity=1e-3)
     >>> model.n_states
-    4
+    6
     >>> round(float(model.steady_state(1e-3)), 4)
     1.1839
     """
@@ -293,7 +293,7 @@ class GMS(StribeckSliding, FrictionModel):
     @property
     def n_states(self) -> int:
         """``2 N`` states: deflections ``z_i`` (m), then modes (0 stick, +-1 slip)."""
-        return 2 * self.n_elements
+        return 3 * self.n_elements
 
     def pack(self) -> np.ndarray:
         """``[N, Fc, Fs, vs, delta, C, sigma2, k_1..k_N, alpha_1..alpha_N, d_1..d_N,

@@ -71,7 +71,9 @@ FLIP_AT_DIVERGENCE = 3
 def quantize(value, step):
     """``value`` rounded to a multiple of ``step`` (unchanged when ``step`` is 0)."""
     if step > 0.0:
-        return step * math.floor(value / step + 0.5)
+        # np.floor stays a float (math.floor makes an int64 and back: the same value
+        # below 2**63, two conversions more per sample)
+        return step * np.floor(value / step + 0.5)
     return value
 
 
@@ -120,9 +122,9 @@ def plant_constants(sp):
     )
 
 
-# compiled once, called by both loops (not inlined: one compilation of the friction
-# dispatch serves closed_loop and open_loop)
-@njit(cache=True)
+# inlined into each loop: a call per control period passed some 40 values through the
+# stack and kept the loop's state out of registers
+@njit(cache=True, inline="always")
 def plant_period(sp, pc, friction, rng, u, x, v, d, vd, f, flips, buf, head, delay):
     """Advance the plant over one control period at the applied current ``u`` (A).
 
@@ -231,6 +233,19 @@ def closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, 
     as are the friction, PID and compensator states and ``rng``: calling the kernel on
     consecutive slices of the reference continues the run exactly, bit for bit.
     """
+    return _closed_loop(
+        sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, carry, np.zeros(N_OUT)
+    )
+
+
+# Compiled without the runtime's reference counting (numba's ``_nrt`` option): the loop
+# allocates nothing (``cout`` comes from closed_loop) and every array it touches is
+# owned by the caller for the whole call, while with counting each array that an
+# inlined kernel binds (the friction and compensator dispatches, their views) costs two
+# atomic operations per call: about 40 a control period, half of a LuGre loop's time.
+@njit(cache=True, _nrt=False)
+def _closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, carry, cout):
+    """:func:`closed_loop` with the compensator's output row ``cout`` (``N_OUT``) given."""
     pp, ps, u_max = pid
     ccode, cp, cs = compensator
     runaway, sat_limit = limits
@@ -255,7 +270,6 @@ def closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, 
     sat_total = int(carry[C_SAT_TOTAL])
     status = int(carry[C_STATUS])
     flips = int(carry[C_FLIPS])
-    cout = np.zeros(N_OUT)
     n = ref.size
     done = n
     for k in range(n):
@@ -335,7 +349,7 @@ def loop_init(sp, x0):
     return carry
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)  # allocates nothing: no reference counting (see _closed_loop)
 def open_loop(sp, friction, current, rng, trace, carry):
     """The plant alone, driven by ``current[k]`` (A, the command of period ``k``).
 

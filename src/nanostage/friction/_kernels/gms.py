@@ -2,9 +2,14 @@
 
 Packed parameters: ``[N, Fc, Fs, vs, delta, C, sigma2, k_1..k_N, alpha_1..alpha_N,
 d_1..d_N, alpha_1/k_1..alpha_N/k_N]`` (``C`` may be ``+inf``; the last block saves a
-division per element and step); state ``[z_1..z_N, mode_1..mode_N]`` with
+division per element and step); state ``[z_1..z_N, mode_1..mode_N, r_1..r_N]`` with
 ``mode_i = 0`` for a sticking element and ``+1``/``-1`` for an element slipping in that
-direction.
+direction, and ``r_i = dz_i/dt`` at the end of the last step (0 at rest).
+
+The step is two loops: the element updates, written without branches or a carried
+value so that LLVM vectorises them (4 elements per AVX2 instruction), then the force
+summed in element order, which is the order the one-loop kernel summed in (a
+vectorised float sum would reassociate it and change the result's last bits).
 """
 
 from __future__ import annotations
@@ -48,18 +53,17 @@ def step_gms(p, s, v, dt):
     # 0 for C = inf (slipping elements sit on their target)
     decay = math.exp(-rate * dt)
     dz = v * dt
-    k = p[HEADER : HEADER + n]
-    d = p[HEADER + 2 * n : HEADER + 3 * n]
-    alpha_over_k = p[HEADER + 3 * n : HEADER + 4 * n]
-    z = s[:n]
-    mode = s[n : 2 * n]
-    force = p[SIGMA2] * v
-    # every case is computed and the right one selected: selects instead of branches
-    # that mispredict when the elements change state
+    # offsets of k_i, d_i, alpha_i / k_i in p and of mode_i, r_i in s: indexed straight
+    # into p and s (no array view per step)
+    kd = HEADER + 2 * n
+    ka = HEADER + 3 * n
+    # every case is computed and the right one selected; each condition is tested in
+    # one selection (of a tuple), which keeps the loop free of branches: a condition
+    # tested twice lets LLVM thread it and duplicate the stores into its branches
     for i in range(n):
-        limit = alpha_over_k[i] * g
-        zi = z[i]
-        mi = mode[i]
+        limit = p[ka + i] * g
+        zi = s[i]
+        mi = s[n + i]
         # slipping: z - target = (z0 - target) exp(-C t / g), dz/dt = -(C / g)(z - target)
         target = sv * limit
         gap = (zi - target) * decay
@@ -69,15 +73,20 @@ def step_gms(p, s, v, dt):
         stick = (mi == 0.0) | (mi == -sv)
         z_free = zi + dz
         # reaches alpha g(v) within the step on the side v pushes: slips from then on;
-        # already beyond it at the start (g fell with a velocity jump): slips from z
+        # already beyond it at the start (g fell with a velocity jump): slips from z.
+        # beyond implies reach (sv dz >= 0 and rounding is monotonic): mode sv for both
         reach = moving & (sv * z_free >= limit)
         beyond = moving & (sv * zi >= limit)
-        z_stick = z_slip if beyond else (target if reach else z_free)
-        zd_stick = zd_slip if beyond else (0.0 if reach else v)
+        stuck = (
+            (z_slip, zd_slip, sv) if beyond else ((target, 0.0, sv) if reach else (z_free, v, 0.0))
+        )
         # a slipping element at v = 0 is frozen
-        z_new = z_stick if stick else (z_slip if moving else zi)
-        zdot = zd_stick if stick else (zd_slip if moving else 0.0)
-        z[i] = z_new
-        mode[i] = (sv if reach else 0.0) if stick else mi
-        force += k[i] * z_new + d[i] * zdot
+        slip = (z_slip, zd_slip) if moving else (zi, 0.0)
+        z_new, zdot, m_new = stuck if stick else (slip[0], slip[1], mi)
+        s[i] = z_new
+        s[n + i] = m_new
+        s[2 * n + i] = zdot
+    force = p[SIGMA2] * v
+    for i in range(n):
+        force += p[HEADER + i] * s[i] + p[kd + i] * s[2 * n + i]
     return force
