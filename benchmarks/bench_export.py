@@ -19,7 +19,9 @@
    the same twin beside the float64 one (NRMSE, paper eq. 8, from t = 2 s).
 
 Targets (issue 13): ``simulate`` <= 1.15x its twin on the default stage and on the LuGre
-stage; one controller step in ns reported.
+stage; one controller step in ns reported. Measured figures, before and after the loop's
+changes, and what they mean: docs/export.md ("Cycle time and the C twin of the loop").
+The script runs with one OpenBLAS thread (see below).
 
 Run: ``.venv/bin/python benchmarks/bench_export.py``
 """

@@ -243,6 +243,7 @@ def closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, 
 # owned by the caller for the whole call, while with counting each array that an
 # inlined kernel binds (the friction and compensator dispatches, their views) costs two
 # atomic operations per call: about 40 a control period, half of a LuGre loop's time.
+# (``_nrt`` is private: a numba without it raises KeyError at the first call.)
 @njit(cache=True, _nrt=False)
 def _closed_loop(sp, friction, pid, compensator, ref, ref_d, rng, limits, trace, carry, cout):
     """:func:`closed_loop` with the compensator's output row ``cout`` (``N_OUT``) given."""
