@@ -1,4 +1,5 @@
-"""Tune the observer's Q, R and adaptive-R law on a set of reference trajectories.
+"""Tune the observer's Q, R and adaptive-R law on a set of reference trajectories (and,
+with ``compensator``, any tunable compensator kind's design: :mod:`.kinds`).
 
 The founding paper tuned Q and R "to minimize the NRMSE over a wide spectrum of reference
 trajectories". ``tune`` does that with scipy's Nelder-Mead in log-scaled coordinates,
@@ -19,228 +20,30 @@ stage is rejected unsimulated, scored the penalty plus its violation.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from ... import _validate as check
-from ..._version import __version__
 from ...compensators import ObserverConfig, VelocityScaledR
-from ...io import atomic_write_text, staged_directory
+from ...compensators.space import EXPONENT_BOUNDS, Q_DECADES, VREF_BOUNDS
 from ...parallel import can_fork, parallel_map, process_pool, worker_count
-from ...report.html import Figure, Section, escape, table
 from ...stage import Stage
 from ..controllers import Controller
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_one
 from .bounds import MAX_PEAK_SENSITIVITY, MIN_DISK_MARGIN, check_candidate
+from .result import UNSTABLE_PENALTY, Evaluation, TuneResult
+
+__all__ = ["UNSTABLE_PENALTY", "Evaluation", "TuneResult", "tune", "tuning_runs"]
 
 TRAJECTORY_SETS = ("sine-grid", "linear")
-#: objective of an unstable candidate (log10 of 1000 % NRMSE)
-UNSTABLE_PENALTY = 3.0
-#: search box, decades around the starting Q, and for the adaptive law
-Q_DECADES = 6.0
-VREF_BOUNDS = (1e-7, 1e-2)  # m/s
-EXPONENT_BOUNDS = (0.5, 4.0)
-
-
-@dataclass(frozen=True)
-class Evaluation:
-    """One candidate of the search.
-
-    Parameters
-    ----------
-    index : int
-        Evaluation number, from 0.
-    config : ObserverConfig
-        The candidate.
-    objective : float
-        Mean ``log10`` NRMSE (or the penalty).
-    mean_nrmse_percent : float
-        Geometric-mean NRMSE (%), ``10**objective``.
-    stable : bool
-        Whether every run was stable (False for a candidate the analysis rejected).
-    rejected : str
-        Why the loop analysis rejected it, unsimulated ("" if it was admitted).
-    """
-
-    index: int
-    config: ObserverConfig
-    objective: float
-    mean_nrmse_percent: float
-    stable: bool
-    rejected: str = ""
-
-
-@dataclass(frozen=True)
-class TuneResult:
-    """Outcome of :func:`tune`.
-
-    Parameters
-    ----------
-    best : ObserverConfig
-        The best stable candidate.
-    start : ObserverConfig
-        Where the search started (the paper's tuning by default, with ``Q_F`` lowered
-        where the loop analysis rejected it: ``extra["start_q_f_lowered_decades"]``).
-    history : list of Evaluation
-        Every evaluation in order.
-    trajectories : tuple of str
-        The trajectory sets tuned on.
-    bandwidth_hz : float
-        PID crossover used.
-    wall_time_s : float
-        Wall time of the search (s).
-    budget : int
-        Evaluations allowed.
-    seed : int
-        Noise seed of the simulations.
-    extra : dict
-        Observer bandwidths of ``start`` and ``best`` on the stage.
-    """
-
-    best: ObserverConfig
-    start: ObserverConfig
-    history: list[Evaluation]
-    trajectories: tuple[str, ...]
-    bandwidth_hz: float
-    wall_time_s: float
-    budget: int = 0
-    seed: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def best_evaluation(self) -> Evaluation:
-        """The evaluation of :attr:`best`."""
-        stable = [e for e in self.history if e.stable] or self.history
-        return min(stable, key=lambda e: e.objective)
-
-    @property
-    def start_evaluation(self) -> Evaluation:
-        """The first evaluation (the starting point)."""
-        return self.history[0]
-
-    def comparison(self) -> list[dict[str, Any]]:
-        """Tuned against starting values, parameter by parameter.
-
-        Returns
-        -------
-        list of dict
-            ``parameter, unit, start, tuned``.
-        """
-        names = ("Q_x", "Q_v", "Q_F", "Q_dF")
-        units = ("m^2", "m^2/s^2", "N^2", "N^2/s^2")
-        rows = [
-            {"parameter": n, "unit": u, "start": a, "tuned": b}
-            for n, u, a, b in zip(names, units, self.start.Q, self.best.Q, strict=True)
-        ]
-        rows.append({"parameter": "R", "unit": "m^2", "start": self.start.R, "tuned": self.best.R})
-        for label, cfg in (("start", self.start), ("tuned", self.best)):
-            sched = cfg.r_schedule
-            if isinstance(sched, VelocityScaledR):
-                for key in ("reference_velocity", "exponent"):
-                    row = next((r for r in rows if r["parameter"] == key), None)
-                    if row is None:
-                        row = {
-                            "parameter": key,
-                            "unit": "m/s" if key[0] == "r" else "",
-                            "start": None,
-                            "tuned": None,
-                        }
-                        rows.append(row)
-                    row[label] = getattr(sched, key)
-        rows.append(
-            {
-                "parameter": "geometric-mean NRMSE",
-                "unit": "%",
-                "start": self.start_evaluation.mean_nrmse_percent,
-                "tuned": self.best_evaluation.mean_nrmse_percent,
-            }
-        )
-        rows.append(
-            {
-                "parameter": "observer bandwidth",
-                "unit": "Hz",
-                "start": self.extra.get("start_bandwidth_hz"),
-                "tuned": self.extra.get("best_bandwidth_hz"),
-            }
-        )
-        return rows
-
-    def record(self) -> dict[str, Any]:
-        """The contents of ``tune.json``: settings, the comparison and the history.
-
-        Returns
-        -------
-        dict
-            JSON-ready.
-        """
-        return {
-            "nanostage_version": __version__,
-            "trajectories": list(self.trajectories),
-            "budget": self.budget,
-            "seed": self.seed,
-            "bandwidth_hz": self.bandwidth_hz,
-            "objective": "geometric mean of the NRMSE over the runs (mean log10 NRMSE)",
-            "comparison": self.comparison(),
-            "history": [
-                {
-                    "index": e.index,
-                    "mean_nrmse_percent": e.mean_nrmse_percent,
-                    "stable": e.stable,
-                    "rejected_by_analysis": e.rejected or None,
-                    "Q": list(e.config.Q),
-                }
-                for e in self.history
-            ],
-            **self.extra,
-        }
-
-    def summary(self) -> dict[str, Any]:
-        """The search's entries of a summary: :meth:`record` without the version.
-
-        Returns
-        -------
-        dict
-            JSON-ready.
-        """
-        return {k: v for k, v in self.record().items() if k != "nanostage_version"}
-
-    def save(self, out: Path) -> Section:
-        """Write ``observer.toml``, ``tune.json`` and ``convergence.png`` into ``out``.
-
-        Parameters
-        ----------
-        out : pathlib.Path
-            Folder (created if missing).
-
-        Returns
-        -------
-        Section
-            The comparison table and the convergence figure.
-        """
-        from .figures import save_convergence
-
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        self.best.to_toml(out / "observer.toml")
-        atomic_write_text(out / "tune.json", json.dumps(self.record(), indent=2) + "\n")
-        path = save_convergence(self, out / "convergence.png")
-        rows = [
-            [(escape(r["parameter"]), ""), (escape(r["unit"]), "")]
-            + [(escape("-" if r[k] is None else f"{r[k]:.4g}"), "num") for k in ("start", "tuned")]
-            for r in self.comparison()
-        ]
-        body = table("tune-table", ("parameter", "unit", "start", "tuned"), rows)
-        caption = "Objective of every candidate and the best so far."
-        return Section("Observer tuning", body, (Figure("convergence", path, caption),))
+# the search box, Q_DECADES around the starting Q and the adaptive law's VREF_BOUNDS and
+# EXPONENT_BOUNDS, is the Kalman kinds' search space (nanostage.compensators.space)
 
 
 def tuning_runs(trajectories: Sequence[str]) -> list[RunSpec]:
@@ -311,6 +114,7 @@ def _score(args: tuple) -> tuple[float, bool]:
 def tune(
     stage: Stage | None = None,
     *,
+    compensator: str = "kalman",
     plant: Stage | None = None,
     trajectories: Sequence[str] = TRAJECTORY_SETS,
     budget: int = 40,
@@ -322,13 +126,19 @@ def tune(
     progress: Callable[[Evaluation], None] | None = None,
     out: Path | None = None,
 ) -> TuneResult:
-    """Search Q (and the adaptive-R law) to minimise the NRMSE over the trajectories.
+    """Search Q (and the adaptive-R law), or a compensator kind's design parameters, to
+    minimise the NRMSE over the trajectories.
 
     Parameters
     ----------
     stage : Stage, optional
         The nominal stage the PID and the observers are designed on;
         ``Stage.default()`` if omitted.
+    compensator : str
+        What is tuned: ``"kalman"`` (default) the paper's observer pair as described in
+        the module docstring; any other kind of
+        :func:`~nanostage.compensators.space.tunable_kinds` its own search space, every
+        run with that compensator (:func:`.kinds.tune_kind`).
     plant : Stage, optional
         The stage simulated; ``stage`` if omitted.
     trajectories : sequence of str
@@ -338,7 +148,8 @@ def tune(
     seed : int
         Noise seed of the simulations (the search itself is deterministic).
     start : ObserverConfig, optional
-        Starting point; the paper's tuning (with the velocity-scaled R when the linear
+        Starting point of the ``"kalman"`` search (the other kinds start from their
+        default design); the paper's tuning (with the velocity-scaled R when the linear
         move is in the set) if omitted. The search box lies around it; a start the loop
         analysis rejects is moved inside first (``Q_F`` lowered by whole decades).
     bandwidth_hz : float
@@ -369,6 +180,24 @@ def tune(
         )
     budget = check.integer("budget", budget, 1, 10_000)
     seed = check.integer("seed", seed, 0, 2**32 - 1)
+    if compensator != "kalman":
+        from .kinds import tune_kind
+
+        if start is not None:
+            raise ValueError(f"start applies to compensator 'kalman' only, got {compensator!r}")
+        return tune_kind(
+            compensator,
+            stage,
+            plant=plant,
+            trajectories=trajectories,
+            budget=budget,
+            seed=seed,
+            bandwidth_hz=bandwidth_hz,
+            workers=workers,
+            executor=executor,
+            progress=progress,
+            out=out,
+        )
     adaptive = "linear" in trajectories
     if start is None:
         start = ObserverConfig.paper(adaptive=adaptive)
@@ -465,7 +294,4 @@ def tune(
         seed=seed,
         extra=extra,
     )
-    if out is not None:
-        with staged_directory(out, meta={"wall_time_s": result.wall_time_s}) as staged:
-            result.save(staged)
-    return result
+    return result.publish(out)
