@@ -19,12 +19,22 @@
    the same twin beside the float64 one (NRMSE, paper eq. 8, from t = 2 s).
 
 Targets (issue 13): ``simulate`` <= 1.15x its twin on the default stage and on the LuGre
-stage; one controller step in ns reported.
+stage; one controller step in ns reported. Measured figures, before and after the loop's
+changes, and what they mean: docs/export.md ("Cycle time and the C twin of the loop").
+The script runs with one OpenBLAS thread (see below).
 
 Run: ``.venv/bin/python benchmarks/bench_export.py``
 """
 
 from __future__ import annotations
+
+import os
+
+# One BLAS thread, set before numpy loads: simulate's verdicts take dot products over the
+# whole run, after which OpenBLAS leaves its worker thread spinning; that thread's CPU
+# time (and on 2 cores its competition) lands on whatever is timed next: +50 % on the
+# compiled loop timed right after a simulate call, measured on this machine.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import shutil
 import subprocess
@@ -236,10 +246,11 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> None:
             result.friction,
             result.friction_estimate,
             result.innovation,
+            result.nis,
         )
         dx = np.max(np.abs(tr[:, _loop.T_X] - result.position))
         same = np.array_equal(tr, np.column_stack(signals))
-        print(f"  trajectories: max |x_twin - x| {dx:.3g} m, all 8 signals bit-identical: {same}")
+        print(f"  trajectories: max |x_twin - x| {dx:.3g} m, all 9 signals bit-identical: {same}")
     else:
         # the float32 controller in the same closed loop (same twin noise)
         _, _, _, tr32 = run_twin(tmp, stage, pid, obs, ref, "float32", 1)
