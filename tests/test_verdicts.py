@@ -10,7 +10,9 @@ import numpy as np
 import pytest
 
 from nanostage import PID, KalmanFrictionObserver, Stage, simulate
+from nanostage.sim import _stats
 from nanostage.sim._stats import N_REVERSAL_STATE, R_COUNT, count_reversals
+from nanostage.sim.verdicts import RunStats
 from nanostage.studies.constant_r.conditions import one_ms_of_delay
 from nanostage.studies.constant_r.cruise import cruise_move
 from nanostage.studies.controllers import Controller, build_controller
@@ -48,6 +50,35 @@ def test_reversal_kernel_equals_its_twin_over_random_signals_and_chunks():
     state = np.zeros(N_REVERSAL_STATE)
     count_reversals(np.sin(2 * np.pi * t), 0.25, state)
     assert state[R_COUNT] == 20
+
+
+@pytest.mark.kernel
+def test_chunk_moments_equal_numpy_and_merged_chunks_the_whole():
+    """The compiled moments of a chunk against NumPy's (mean, centred sums, dot, max,
+    min; pairwise sums there, sequential here: equal to 1e-12 relative), and the moments
+    merged over chunks (Chan, Golub & LeVeque's update) against the whole run's."""
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        n = int(rng.integers(1, 3000))
+        r = rng.standard_normal(n) * 1e-6 + 3e-6
+        y = r + rng.standard_normal(n) * 1e-8
+        m = np.zeros(_stats.N_MOMENTS)
+        _stats.chunk_moments(r, y, m)
+        dr, dy, e = r - r.mean(), y - y.mean(), r - y
+        expected = [r.mean(), y.mean(), dr @ dr, dy @ dy, dr @ dy, e @ e, np.abs(e).max()]
+        expected += [r.min(), r.max(), y.min(), y.max()]
+        np.testing.assert_allclose(m, expected, rtol=1e-12, atol=0.0)
+    r = np.sin(np.linspace(0.0, 20.0, 5000)) * 1e-6
+    y = r + rng.standard_normal(r.size) * 1e-8
+    whole, parts = RunStats(0.0, r.size, 1.0, 1e-9), RunStats(0.0, r.size, 1.0, 1e-9)
+    whole.add(0, r, y)
+    for k0 in range(0, r.size, 777):
+        parts.add(k0, r[k0 : k0 + 777], y[k0 : k0 + 777])
+    a, b = whole.result(), parts.result()
+    assert a.samples == b.samples == r.size and a.peak_error == b.peak_error
+    for name in ("nrmse_percent", "rms_error", "correlation", "range_ratio"):
+        assert math.isclose(getattr(a, name), getattr(b, name), rel_tol=1e-12), name
+    assert a.error_reversals == b.error_reversals
 
 
 def _delay_case(controller: Controller):

@@ -42,9 +42,23 @@ def control_samples(reference: Trajectory, control_rate: float, duration: float 
     return n
 
 
+def _on_samples(reference: Trajectory, t: np.ndarray, k0: int, k1: int) -> bool:
+    """Whether the instants ``t`` are the reference's samples ``k0 .. k1 - 1``."""
+    return k1 <= reference.t.size and np.array_equal(reference.t[k0:k1], t)
+
+
 def reference_chunk(reference: Trajectory, control_rate: float, k0: int, k1: int) -> np.ndarray:
-    """Reference positions at the control instants ``k / control_rate``, ``k0 <= k < k1``."""
-    return reference.at(np.arange(k0, k1) / control_rate)[0]
+    """Reference positions at the control instants ``k / control_rate``, ``k0 <= k < k1``.
+
+    Where those instants are the reference's own samples (a reference sampled at the
+    control rate, as every command builds it), the stored samples: the generators store
+    their closed form's values there (``Trajectory.at`` would evaluate the same four
+    signals again, the position alone being used).
+    """
+    t = np.arange(k0, k1) / control_rate
+    if _on_samples(reference, t, k0, k1):
+        return np.ascontiguousarray(reference.position[k0:k1])
+    return reference.at(t)[0]
 
 
 @dataclass
@@ -72,7 +86,8 @@ class Run:
 
     def step(self, ref: np.ndarray) -> np.ndarray:
         """Run the next ``ref.size`` periods; the trace rows done (fewer if it stopped)."""
-        trace = np.zeros((ref.size, _loop.N_TRACE))
+        # every column of every row done is written by the loop
+        trace = np.empty((ref.size, _loop.N_TRACE))
         status, n_done, n_sat = _loop.closed_loop(
             self.sp,
             self.friction,
@@ -96,8 +111,13 @@ class Run:
         them, zeros otherwise."""
         if not self.uses_reference or self.reference is None:
             return np.zeros((size, 2))
-        t = np.arange(self.done, self.done + size) / self.plant.control_rate
-        _, v, a, _ = self.reference.at(t)
+        k0, k1 = self.done, self.done + size
+        t = np.arange(k0, k1) / self.plant.control_rate
+        ref = self.reference
+        if _on_samples(ref, t, k0, k1):
+            v, a = ref.velocity[k0:k1], ref.acceleration[k0:k1]
+        else:
+            _, v, a, _ = ref.at(t)
         return np.ascontiguousarray(np.column_stack((v, a)))
 
     @property

@@ -44,7 +44,24 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._stats import N_REVERSAL_STATE, R_COUNT, count_reversals
+from ._stats import (
+    M_C_RY,
+    M_M2_R,
+    M_M2_Y,
+    M_MEAN_R,
+    M_MEAN_Y,
+    M_PEAK,
+    M_R_HI,
+    M_R_LO,
+    M_SUM_E2,
+    M_Y_HI,
+    M_Y_LO,
+    N_MOMENTS,
+    N_REVERSAL_STATE,
+    R_COUNT,
+    chunk_moments,
+    count_reversals,
+)
 
 #: reversals of the error in the second half of the window for a limit cycle (5 cycles)
 LIMIT_CYCLE_MIN_REVERSALS = 10
@@ -177,6 +194,7 @@ class RunStats:
         self.peak = 0.0
         self.r_lo = self.y_lo = math.inf
         self.r_hi = self.y_hi = -math.inf
+        self._moments = np.zeros(N_MOMENTS)
         self.err_state = np.zeros(N_REVERSAL_STATE)
         self.ref_state = np.zeros(N_REVERSAL_STATE)
         self.err_before_mid = 0.0
@@ -202,24 +220,24 @@ class RunStats:
             return
         self.last_k = int(kk[-1])
         e = r - y
+        m = self._moments
+        chunk_moments(r, y, m)
         # merge the chunk's moments into the running ones (Chan et al.)
         nb = r.size
-        mr, my = float(np.mean(r)), float(np.mean(y))
-        dr, dy = r - mr, y - my
-        m2r, m2y, cry = float(dr @ dr), float(dy @ dy), float(dr @ dy)
+        mr, my = m[M_MEAN_R], m[M_MEAN_Y]
         na = self.n
         n = na + nb
         delta_r, delta_y = mr - self.mean_r, my - self.mean_y
-        self.m2_r += m2r + delta_r * delta_r * na * nb / n
-        self.m2_y += m2y + delta_y * delta_y * na * nb / n
-        self.c_ry += cry + delta_r * delta_y * na * nb / n
+        self.m2_r += m[M_M2_R] + delta_r * delta_r * na * nb / n
+        self.m2_y += m[M_M2_Y] + delta_y * delta_y * na * nb / n
+        self.c_ry += m[M_C_RY] + delta_r * delta_y * na * nb / n
         self.mean_r += delta_r * nb / n
         self.mean_y += delta_y * nb / n
         self.n = n
-        self.sum_e2 += float(np.sum(e * e))
-        self.peak = max(self.peak, float(np.max(np.abs(e))))
-        self.r_lo, self.r_hi = min(self.r_lo, float(r.min())), max(self.r_hi, float(r.max()))
-        self.y_lo, self.y_hi = min(self.y_lo, float(y.min())), max(self.y_hi, float(y.max()))
+        self.sum_e2 += m[M_SUM_E2]
+        self.peak = max(self.peak, m[M_PEAK])
+        self.r_lo, self.r_hi = min(self.r_lo, m[M_R_LO]), max(self.r_hi, m[M_R_HI])
+        self.y_lo, self.y_hi = min(self.y_lo, m[M_Y_LO]), max(self.y_hi, m[M_Y_HI])
         # reversals, the count at the window's midpoint remembered
         split = int(np.searchsorted(kk, self.k_mid, side="left"))
         for lo, hi in ((0, split), (split, r.size)):
