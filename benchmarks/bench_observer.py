@@ -22,6 +22,12 @@ variant), over the 100,000 periods of a closed-loop trace of the headline run (i
   generated source included in a small harness), its friction estimates compared with
   the kernel's bit for bit.
 
+Then the observer's cost inside the compiled loop itself (``sim._loop.closed_loop``,
+which runs without reference counting): the loop's time per control period with the
+paper's observer minus the time with no compensator, on the default stage without noise
+(20 s of the headline sine, ``Run.step`` alone, best of 7, CPU time). That difference
+also holds the feedforward addition and the three traced columns the observer fills.
+
 A last line counts the arguments for which ``pow(x, 2.0)`` differs from ``x * x``
 (the velocity-scaled law's cost is its ``pow`` call).
 
@@ -355,6 +361,32 @@ def case(tmp: Path, label: str, stage: Stage, pid: PID, obs) -> None:
         )
 
 
+def in_the_loop(stage: Stage, pid: PID, obs) -> None:
+    """The observer's marginal cost per control period in the compiled loop."""
+    from nanostage.sim._runner import prepare, reference_chunk
+
+    quiet = stage.replace(sensor_noise=0.0, force_noise=0.0)
+    ref = sine(2e-6, 0.5, 20.0, quiet.control_rate)
+    r = reference_chunk(ref, quiet.control_rate, 0, ref.t.size)
+
+    def best(comp) -> float:
+        times = []
+        for _ in range(7):
+            run = prepare(quiet, ref, pid, comp, 0, r.size, float(r[0]), float(np.ptp(r)))
+            c0 = time.process_time()
+            run.step(r)
+            times.append(time.process_time() - c0)
+        return min(times) / r.size * 1e9
+
+    best(None), best(obs)  # loaded from numba's cache, warmed
+    none, with_obs = min(best(None) for _ in range(3)), min(best(obs) for _ in range(3))
+    print(
+        f"in the compiled loop (default stage without noise, {r.size} periods, CPU): "
+        f"{none:.1f} ns/period with no compensator, {with_obs:.1f} with the paper's "
+        f"observer: the observer costs {with_obs - none:.1f} ns a period there"
+    )
+
+
 def main() -> int:
     if shutil.which("cc") is None:
         print("no C compiler `cc`: nothing to measure")
@@ -367,6 +399,7 @@ def main() -> int:
         case(
             tmp, "velocity-scaled R (adaptive)", stage, pid, AdaptiveKalmanObserver.for_stage(stage)
         )
+    in_the_loop(stage, pid, KalmanFrictionObserver.paper(stage))
     # why the velocity-scaled law keeps its pow call for exponent 2
     x = np.random.default_rng(0).random(1_000_000) * 10.0
     print(
