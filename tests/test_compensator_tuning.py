@@ -226,3 +226,55 @@ def test_reproduce_with_a_dob_beside_the_papers_controllers(tmp_path, short_move
     assert all("dob" not in json.dumps(r) for r in done.summary["comparison_with_paper"])
     assert (dest / "compensators.png").stat().st_size > 10_000
     assert "<code>dob</code>" in (dest / "report.html").read_text()
+
+
+def test_reproduce_runs_a_further_kind_with_a_tuned_design(tmp_path, capsys, monkeypatch):
+    """``--compensator-config dob=FILE``: read and checked by the command line
+    (``load_designs``), the DOB's rows are the file's design (100 Hz, order 4;
+    ``design_for`` on the nominal stage, run as ``run_with`` runs it), not the default
+    matched one; a file for a kind not among ``--compensators``, or for the paper's own
+    kinds, is refused naming the option (exit 2, nothing written). The paper study alone
+    on one sine and a 1 mm move (monkeypatched) keeps the test short."""
+    import csv
+
+    import nanostage
+    from nanostage import PID
+    from nanostage.cli._reproduce import load_designs
+    from nanostage.studies.paper import PaperStudy, data
+    from nanostage.studies.paper.runs import RunSpec, run_with
+
+    monkeypatch.setattr(data, "SINE_FREQUENCIES_HZ", (0.5,))
+    monkeypatch.setattr(data, "SINE_AMPLITUDES_M", (2e-6,))
+    monkeypatch.setattr(data, "LINEAR_DISTANCE_M", 1e-3)
+    monkeypatch.setattr(data, "LINEAR_DWELL_S", 0.2)
+    design = CompensatorConfig("dob", {"bandwidth_hz": 100.0, "order": 4.0})
+    path = tmp_path / "compensator.toml"
+    design.to_toml(path)
+    base = ["reproduce", "--beside", "none", "--workers", "1", "--compensators", "dob"]
+    bad = tmp_path / "bad"
+    for extra, needle in (
+        (["--compensator-config", f"eso={path}"], "eso is not among --compensators"),
+        (["--compensator-config", f"kalman={path}"], "kalman-adaptive take --observer-config"),
+    ):
+        assert main([*base, *extra, "--out", str(bad)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0] and "--compensator-config" in err[0]
+        assert not bad.exists()
+    designs = load_designs([("dob", path)], ("dob",), STAGE)
+    assert designs == {"dob": design}
+    dest = tmp_path / "rep"
+    done = nanostage.reproduce(
+        studies=(PaperStudy(),), compensators=("dob",), designs=designs, workers=1, out=dest
+    )
+    rows = [r for r in csv.DictReader((dest / "sine_nrmse.csv").open()) if r["controller"] == "dob"]
+    assert len(rows) == 1
+    (kept,) = [r for r in done["paper"].sine_rows() if r["controller"] == "dob"]
+    spec = RunSpec("sine", "dob", 0.5, 2e-6)
+    pid = PID.for_stage(STAGE, 80.0)
+    tuned = run_with(spec, STAGE, STAGE, pid, design_for("dob", STAGE, design), 0)
+    default = run_with(spec, STAGE, STAGE, pid, DisturbanceObserver.for_stage(STAGE), 0)
+    assert kept["nrmse_percent"] == tuned.nrmse_percent
+    assert float(rows[0]["nrmse_percent"]) == pytest.approx(tuned.nrmse_percent, rel=1e-5)
+    assert abs(tuned.nrmse_percent - default.nrmse_percent) > 1e-3 * default.nrmse_percent
+    summary = json.loads((dest / "summary.json").read_text())
+    assert summary["compensators"]["dob"]["design"] == design.to_dict()

@@ -104,6 +104,38 @@ def _compensators(text: str) -> tuple[str, ...] | str:
     return items
 
 
+def _design_file(text: str) -> tuple[str, Path]:
+    """``KIND=FILE`` of ``--compensator-config``: a further kind and an existing file."""
+    kind, sep, name = text.partition("=")
+    kinds = [k for k in _kinds() if k not in ("kalman", "kalman-adaptive")]
+    if not sep or kind.strip() not in kinds:
+        raise argparse.ArgumentTypeError(
+            f"must be KIND=FILE with KIND one of {', '.join(kinds)} (kalman and "
+            f"kalman-adaptive take --observer-config), got {text!r}"
+        )
+    return kind.strip(), existing_file(name)
+
+
+def load_designs(pairs, extras: tuple[str, ...], stage) -> dict:
+    """The designs of ``--compensator-config`` by kind, each checked on ``stage``."""
+    from ..compensators import design_for, load_design
+
+    designs = {}
+    for kind, path in pairs or ():
+        where = f"--compensator-config {kind}={path}"
+        if kind not in extras:
+            listed = ", ".join(extras) or "none but the paper's"
+            raise ValueError(f"{where}: {kind} is not among --compensators ({listed}); add it")
+        if kind in designs:
+            raise ValueError(f"{where}: a second file for {kind}")
+        try:
+            designs[kind] = load_design(path)
+            design_for(kind, stage, designs[kind])
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+    return designs
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from ..studies import progress_steps, reproduce, side_from_preset
     from ..studies.paper.runs import extra_kinds
@@ -115,6 +147,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     beside = [] if args.beside == "none" or args.beside == label else [args.beside]
     others = tuple(side_from_preset(name) for name in beside)
     extras = extra_kinds(args.compensators)
+    designs = load_designs(args.compensator_config, extras, stage)
     bar = Progress(progress_steps(others=len(others), compensators=len(extras)), "reproduce")
     with scheduler_executor(args.scheduler) as executor:
         done = reproduce(
@@ -132,6 +165,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
             pid_options=pid_options,
             others=others,
             compensators=extras,
+            designs=designs,
         )
     rep = done["paper"]
     _print_table(rep, done.summary)
@@ -204,6 +238,8 @@ def add_parser(sub) -> None:
             "nanostage reproduce --stage my_stage.toml --bandwidth-hz 120 --out my-study",
             "nanostage reproduce --observer-config tuning/observer.toml --workers 2",
             "nanostage reproduce --compensators dob,eso --beside none --out with-dob-eso",
+            "nanostage reproduce --compensators dob --compensator-config "
+            "dob=tuned/compensator.toml",
         ],
     )
     rep.add_argument(
@@ -240,6 +276,16 @@ def add_parser(sub) -> None:
         "column: the kind), a figure and a summary entry, designed by its kind's default "
         "on the nominal stage; the verdicts stay about the paper's controllers "
         "(default: kalman,kalman-adaptive, the paper's own runs)",
+    )
+    rep.add_argument(
+        "--compensator-config",
+        type=_design_file,
+        action="append",
+        default=None,
+        metavar="KIND=FILE",
+        help="a further kind of --compensators run with a file's design instead of its "
+        "default: the compensator.toml or observer.toml that `nanostage tune "
+        "--compensator KIND` wrote; repeat for several kinds (default: none)",
     )
     rep.add_argument(
         "--bandwidth-hz",

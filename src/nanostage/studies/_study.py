@@ -84,6 +84,8 @@ class Setup:
     compensators : tuple of str
         Compensator kinds the paper study runs beside its own controllers (empty: the
         paper's only).
+    designs : mapping
+        Kind (of ``compensators``) to a file's design used instead of its default one.
     """
 
     stage: Stage
@@ -99,6 +101,7 @@ class Setup:
     pid_options: Mapping[str, float] = field(default_factory=dict)
     others: tuple[Side, ...] = ()
     compensators: tuple[str, ...] = ()
+    designs: Mapping[str, Any] = field(default_factory=dict)
 
 
 class StudyResult(Protocol):

@@ -11,7 +11,7 @@ and ``report.html`` made of the studies' sections. Adding a study is its folder 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -152,6 +152,7 @@ def reproduce(
     pid_options: dict[str, float] | None = None,
     others: tuple[Side, ...] = (),
     compensators: Sequence[str] | str = ("kalman", "kalman-adaptive"),
+    designs: Mapping[str, Any] | None = None,
 ) -> Reproduced:
     """Run the studies of ``nanostage reproduce`` and, with ``out``, write all its files.
 
@@ -194,6 +195,10 @@ def reproduce(
         Compensator kinds the paper study runs beside its own controllers (the sines and
         the linear move, each kind's default design on the nominal stage); the paper's
         ``kalman`` and ``kalman-adaptive`` add nothing (their runs are the study's own).
+    designs : mapping, optional
+        Kind of ``compensators`` to a file's design (``observer.toml`` or
+        ``compensator.toml`` read by :func:`~nanostage.compensators.load_design`) used
+        instead of the kind's default design.
 
     Returns
     -------
@@ -225,6 +230,7 @@ def reproduce(
         pid_options=dict(pid_options or {}),
         others=tuple(others),
         compensators=extra_kinds(compensators),
+        designs=dict(designs or {}),
     )
     results = {study.name: study.run(setup) for study in studies}
     summary: dict[str, Any] = {"nanostage_version": __version__}

@@ -9,7 +9,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ...compensators import Compensator, ObserverConfig
+from ...compensators import Compensator, CompensatorConfig, ObserverConfig, design_for
 from ...control import PID
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
@@ -252,6 +252,7 @@ def run_one(
     adaptive: ObserverConfig,
     seed: int,
     pid_options: dict[str, float] | None = None,
+    design: ObserverConfig | CompensatorConfig | None = None,
 ) -> RunOutcome:
     """Simulate one spec on ``plant`` with the controller designed on ``stage``.
 
@@ -273,12 +274,21 @@ def run_one(
         Noise seed.
     pid_options : dict, optional
         Further arguments of :meth:`PID.for_stage`.
+    design : ObserverConfig or CompensatorConfig, optional
+        A file's design (``nanostage tune``'s) of the further kind ``spec.controller``
+        (:func:`~nanostage.compensators.design_for` on ``stage``); its default design if
+        omitted.
 
     Returns
     -------
     RunOutcome
         Metrics (and the signals if ``spec.keep``).
     """
+    if design is not None:
+        pid, _ = build_controller(Controller.PID, stage, bandwidth_hz, pid_options=pid_options)
+        return run_with(
+            spec, stage, plant, pid, design_for(str(spec.controller), stage, design), seed
+        )
     pid, compensator = build_controller(
         spec.controller,
         stage,

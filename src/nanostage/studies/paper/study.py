@@ -10,7 +10,7 @@ studies ``nanostage reproduce`` runs.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ... import _validate as check
-from ...compensators import ObserverConfig
+from ...compensators import CompensatorConfig, ObserverConfig
 from ...control import PID
 from ...io import atomic_write_text
 from ...parallel import can_fork, parallel_map, worker_count
@@ -70,6 +70,8 @@ class Reproduction:
         The compensator kinds run beside the paper's controllers
         (:func:`~nanostage.studies.paper.runs.extra_kinds`); their rows follow the
         paper's in the tables, labelled by kind.
+    designs : tuple of (str, ObserverConfig or CompensatorConfig)
+        The further kinds run with a file's design instead of their default one.
     """
 
     outcomes: list[RunOutcome]
@@ -85,6 +87,7 @@ class Reproduction:
     pid_options: dict[str, float] = field(default_factory=dict)
     others: tuple[Reproduction, ...] = ()
     compensators: tuple[str, ...] = ()
+    designs: tuple[tuple[str, Any], ...] = ()
 
     def sine_rows(self) -> list[dict[str, Any]]:
         """Rows of ``sine_nrmse.csv``.
@@ -238,6 +241,7 @@ class Reproduction:
         }
 
     def _compensator_headline(self) -> dict[str, Any]:
+        designs = dict(self.designs)
         out = {}
         for kind in self.compensators:
             sines = [r["nrmse_percent"] for r in self.sine_rows() if r["controller"] == kind]
@@ -246,6 +250,7 @@ class Reproduction:
                 "sine_geometric_mean_nrmse_percent": float(np.exp(np.mean(np.log(sines)))),
                 "linear_nrmse_percent": self.nrmse("linear", kind),
                 "all_stable": all(o.stable for o in self.outcomes if o.spec.controller == kind),
+                "design": designs[kind].to_dict() if kind in designs else "default",
             }
         return out
 
@@ -350,6 +355,7 @@ def run_paper(
     label: str = "default",
     others: tuple[Side, ...] = (),
     compensators: Sequence[str] | str = PAPER_KINDS,
+    designs: Mapping[str, ObserverConfig | CompensatorConfig] | None = None,
 ) -> Reproduction:
     """Run the founding paper's study (24 sine runs, 3 linear-move runs).
 
@@ -393,6 +399,10 @@ def run_paper(
         runs are the study's own) adds its 12 sines and its linear move, designed on the
         nominal stage by its class's ``for_stage`` (the DOB and the ESO matched to the
         Kalman observer's bandwidth), on every stage.
+    designs : mapping, optional
+        Kind to a file's design (:func:`~nanostage.compensators.load_design`, e.g. what
+        ``nanostage tune --compensator KIND`` wrote), used instead of the kind's default
+        design for those of ``compensators``.
 
     Returns
     -------
@@ -410,6 +420,7 @@ def run_paper(
         executor=executor,
         progress=progress,
         compensators=compensators,
+        designs=designs,
     )
     return replace(reps[0], others=tuple(reps[1:]))
 
@@ -424,6 +435,7 @@ def run_papers(
     executor: Executor | None = None,
     progress: Callable[[RunOutcome], None] | None = None,
     compensators: Sequence[str] | str = PAPER_KINDS,
+    designs: Mapping[str, ObserverConfig | CompensatorConfig] | None = None,
 ) -> list[Reproduction]:
     """The paper's study on several stages, every run in one parallel map.
 
@@ -431,7 +443,7 @@ def run_papers(
     ----------
     sides : tuple of Side
         The stages (at least one).
-    config, adaptive, seed, workers, executor, progress, compensators
+    config, adaptive, seed, workers, executor, progress, compensators, designs
         As :func:`run_paper`.
 
     Returns
@@ -444,6 +456,13 @@ def run_papers(
         adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
     seed = check.integer("seed", seed, 0, 2**32 - 1)
     extras = extra_kinds(compensators)
+    designs = dict(designs or {})
+    unused = sorted(set(designs) - set(extras))
+    if unused:
+        raise ValueError(
+            f"designs are for the further compensators ({', '.join(extras) or 'none'}), "
+            f"got a design for {', '.join(unused)}"
+        )
     specs = paper_runs(extras)
     pids, jobs, where = [], [], []
     for n, side in enumerate(sides):
@@ -464,6 +483,7 @@ def run_papers(
                     adaptive,
                     seed,
                     side.pid_options,
+                    designs.get(str(spec.controller)),
                 )
             )
     # longest runs first, so the pool ends together
@@ -505,6 +525,7 @@ def run_papers(
             label=side.label,
             pid_options=dict(side.pid_options),
             compensators=extras,
+            designs=tuple(sorted(designs.items())),
         )
         for n, side in enumerate(sides)
     ]
@@ -565,4 +586,5 @@ class PaperStudy:
             label=setup.label,
             others=setup.others,
             compensators=setup.compensators,
+            designs=dict(setup.designs),
         )
