@@ -274,6 +274,7 @@ def add_parser(sub) -> None:
         + ", ".join(_kinds())
         + "; each further kind adds its rows to sine_nrmse.csv and linear.csv (controller "
         "column: the kind), a figure and a summary entry, designed by its kind's default "
+        "(or --compensator-config's) "
         "on the nominal stage; the verdicts stay about the paper's controllers "
         "(default: kalman,kalman-adaptive, the paper's own runs)",
     )
