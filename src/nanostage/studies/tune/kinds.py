@@ -34,12 +34,13 @@ from ...compensators import (
 )
 from ...compensators.space import SearchSpace, search_space
 from ...control import PID
-from ...parallel import can_fork, parallel_map, process_pool, worker_count
+from ...parallel import can_fork, parallel_map, worker_count
 from ...stage import Stage
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_with
 from .bounds import MAX_PEAK_SENSITIVITY, MIN_DISK_MARGIN, check_compensator
 from .result import UNSTABLE_PENALTY, Evaluation, TuneResult
+from .simplex import nelder_mead
 
 
 def kind_runs(trajectories: Sequence[str], kind: str) -> list[RunSpec]:
@@ -183,27 +184,12 @@ def tune_kind(
         value = float(np.mean([s for s, _ in scores])) if stable else UNSTABLE_PENALTY
         return record(Evaluation(len(history), config, value, 10.0**value, stable, "", values))
 
-    from scipy.optimize import minimize  # at call time: keeps `import nanostage` light
-
     t0 = time.perf_counter()
     u0 = np.zeros(len(space.parameters))
     local = executor is None and n_workers > 1 and len(runs) > 1 and can_fork()
     if local:  # compile before forking
         run_with(runs[-1], stage, plant, pid, space.build(space.decode(u0)), seed)
-    with process_pool(n_workers if local else 1) as pool:
-        simplex = [u0] + [u0 + np.eye(u0.size)[i] * space.steps[i] for i in range(u0.size)]
-        minimize(
-            objective,
-            u0,
-            args=(executor if executor is not None else pool,),
-            method="Nelder-Mead",
-            options={
-                "maxfev": budget,
-                "initial_simplex": np.array(simplex),
-                "xatol": 1e-3,
-                "fatol": 1e-4,
-            },
-        )
+    nelder_mead(objective, u0, space.steps, budget, executor, n_workers if local else 1)
     best = min([e for e in history if e.stable] or history, key=lambda e: e.objective)
     start = history[0]
 

@@ -31,13 +31,14 @@ import numpy as np
 from ... import _validate as check
 from ...compensators import ObserverConfig, VelocityScaledR
 from ...compensators.space import EXPONENT_BOUNDS, Q_DECADES, VREF_BOUNDS
-from ...parallel import can_fork, parallel_map, process_pool, worker_count
+from ...parallel import can_fork, parallel_map, worker_count
 from ...stage import Stage
 from ..controllers import Controller
 from ..paper import data as paper
 from ..paper.runs import RunSpec, run_one
 from .bounds import MAX_PEAK_SENSITIVITY, MIN_DISK_MARGIN, check_candidate
 from .result import UNSTABLE_PENALTY, Evaluation, TuneResult
+from .simplex import nelder_mead
 
 __all__ = ["UNSTABLE_PENALTY", "Evaluation", "TuneResult", "tune", "tuning_runs"]
 
@@ -243,26 +244,18 @@ def tune(
             progress(ev)
         return value
 
-    from scipy.optimize import minimize  # at call time: keeps `import nanostage` light
-
     t0 = time.perf_counter()
     local = executor is None and n_workers > 1 and len(runs) > 1 and can_fork()
     if local:
         run_one(runs[-1], stage, plant, bandwidth_hz, start, start, seed)  # compile before forking
-    with process_pool(n_workers if local else 1) as pool:
-        simplex = [u0] + [u0 + np.eye(u0.size)[i] * (1.0 if i < 4 else 0.5) for i in range(u0.size)]
-        minimize(
-            objective,
-            u0,
-            args=(executor if executor is not None else pool,),
-            method="Nelder-Mead",
-            options={
-                "maxfev": budget,
-                "initial_simplex": np.array(simplex),
-                "xatol": 1e-3,
-                "fatol": 1e-4,
-            },
-        )
+    nelder_mead(
+        objective,
+        u0,
+        [1.0 if i < 4 else 0.5 for i in range(u0.size)],
+        budget,
+        executor,
+        n_workers if local else 1,
+    )
     best = min([e for e in history if e.stable] or history, key=lambda e: e.objective)
     # the start as evaluated (moved inside the analysis bounds if it had to be); the
     # search box stays around the given start
