@@ -106,6 +106,10 @@ def _stage_toml(draw, bad: bool) -> str:
                 fields = [f.name for f in dataclasses.fields(MODELS[model]) if f.init]
                 for name in draw(st.lists(st.sampled_from(fields), unique=True, max_size=3)):
                     table[name] = draw(ANY_TOML)
+                if all(_is_legal_number(v) for k, v in table.items() if k != "model"):
+                    # numbers the model may well accept (a Coulomb force of 5.7e153 N is
+                    # legal): one field it cannot accept, so the file is bad for sure
+                    table[draw(st.sampled_from(fields))] = "x"
             data["friction"] = table
     return tomli_w.dumps(data)
 
