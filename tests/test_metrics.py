@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nanostage.metrics import nrmse, peak, rms
+from nanostage.metrics import nrmse, peak, rms, tracking_errors
 
 
 def _sine(n: int = 4000, amplitude: float = 2000.0) -> np.ndarray:
@@ -62,3 +62,18 @@ def test_bad_input_names_the_argument(func):
 def test_nrmse_refuses_a_constant_reference():
     with pytest.raises(ValueError, match="reference must not be constant"):
         nrmse([1.0, 1.0], [1.0, 2.0])
+
+
+def test_tracking_errors_equal_the_three_functions_to_the_bit():
+    # one error signal for the three figures: each must be its own function's, bit for bit
+    # (the sweep's rows are compared with simulate's nrmse() by ==)
+    rng = np.random.default_rng(3)
+    for n in (2, 7, 4000, 12_501):
+        ref = _sine(n) + rng.normal(0.0, 1.0, n)
+        meas = ref + rng.normal(0.0, 3.0, n)
+        got = tracking_errors(ref, meas)
+        assert got == (nrmse(ref, meas), rms(ref, meas), peak(ref, meas))
+    with pytest.raises(ValueError, match="reference must not be constant"):
+        tracking_errors([1.0, 1.0], [1.0, 2.0])
+    with pytest.raises(ValueError, match="measured must have the length"):
+        tracking_errors([1.0, 2.0], [1.0])

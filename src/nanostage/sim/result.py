@@ -252,6 +252,27 @@ class SimulationResult:
         w = self._window(start)
         return metrics.peak(self.reference[w], self.measured_position[w])
 
+    def tracking_errors(self, start: float = 0.0) -> metrics.TrackingErrors:
+        """:meth:`nrmse`, :meth:`rms_error` and :meth:`peak_error` at once, each to the bit.
+
+        Parameters
+        ----------
+        start : float
+            Evaluate from this time on (s).
+
+        Returns
+        -------
+        nanostage.metrics.TrackingErrors
+            ``nrmse_percent``, ``rms`` and ``peak`` (m).
+
+        Raises
+        ------
+        ValueError
+            As :meth:`nrmse`: a constant reference over the window.
+        """
+        w = self._window(start)
+        return metrics.tracking_errors(self.reference[w], self.measured_position[w])
+
     def signals(self) -> dict[str, np.ndarray]:
         """The named signals, in :data:`SIGNALS` order.
 

@@ -280,10 +280,11 @@ def _run(plant, ref, end, start, pid, comp, seed) -> dict[str, Any]:
             # signal does (a 150 Hz mode under the 80 Hz PID, docs/analysis.md)
             hz = result.verdicts(start).limit_cycle_hz
             stable, reason = False, f"limit cycle at {hz:.4g} Hz, not tracking"
+        errors = result.tracking_errors(start)
         return {
-            "nrmse_percent": _finite(result.nrmse(start)),
-            "rms_error_nm": _finite(result.rms_error(start) * 1e9),
-            "peak_error_nm": _finite(result.peak_error(start) * 1e9),
+            "nrmse_percent": _finite(errors.nrmse_percent),
+            "rms_error_nm": _finite(errors.rms * 1e9),
+            "peak_error_nm": _finite(errors.peak * 1e9),
             "stable": stable,
             "reason": reason,
             "limit_cycle": bool(result.limit_cycle),
