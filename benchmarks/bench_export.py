@@ -18,6 +18,11 @@
    numpy's generator: noisy runs compare in cost only; there the float32 export runs in
    the same twin beside the float64 one (NRMSE, paper eq. 8, from t = 2 s).
 
+3. The plant's floor on the default stage: the friction step alone along the headline
+   run's velocity (each step's velocity tied to the previous force, as in the loop) and
+   the loop's two normal draws per sensor sample, per simulated s. Any loop that runs
+   this plant pays at least their sum: its inverse bounds the real-time factor.
+
 Targets (issue 13): ``simulate`` <= 1.15x its twin on the default stage and on the LuGre
 stage; one controller step in ns reported. Measured figures, before and after the loop's
 changes, and what they mean: docs/export.md ("Cycle time and the C twin of the loop").
@@ -51,6 +56,7 @@ from nanostage.compensators import _kernels as ck
 from nanostage.control import _kernels as pk
 from nanostage.export import generate_c
 from nanostage.friction import LuGre
+from nanostage.friction import _kernels as fk
 from nanostage.metrics import nrmse
 from nanostage.sim import _loop
 from nanostage.sim._runner import prepare
@@ -264,6 +270,58 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> None:
         )
 
 
+@njit(cache=True)
+def friction_chain(code, fp, fs, velocity, dt, couple):
+    """The plant's friction step over ``velocity`` (one per plant step), each step's
+    velocity tied to the previous force by ``couple`` (1e-300: the value does not move,
+    the data dependence stays), as the loop ties ``v`` to ``F``: a chain, not a batch."""
+    f = 0.0
+    for k in range(velocity.size):
+        f = fk.step(code, fp, fs, velocity[k] + couple * f, np.inf, dt)
+    return f
+
+
+@njit(cache=True)
+def normal_draws(rng, n):
+    """``n`` standard-normal draws from numpy's generator, as the loop takes them."""
+    acc = 0.0
+    for _ in range(n):
+        acc += rng.standard_normal()
+    return acc
+
+
+def plant_floor(stage: Stage) -> None:
+    """What the plant alone costs per simulated s: the friction step along the headline
+    run's velocity, and the loop's two normal draws per sensor sample, each timed alone.
+    The loop needs at least their sum (plus the observer, the PID and the sensor), so
+    their sum bounds the real-time factor from above whatever the loop around them."""
+    reference = sine(2e-6, 0.5, SIM_S, stage.control_rate)
+    result = simulate(stage, reference, PID.for_stage(stage), KalmanFrictionObserver.paper(stage))
+    steps_per_period = round(stage.sensor_rate / stage.control_rate) * stage.substeps
+    velocity = np.repeat(result.velocity, steps_per_period)
+    dt = 1.0 / (stage.sensor_rate * stage.substeps)
+    friction = stage.friction
+    fp = friction.pack()
+    sim_s = velocity.size * dt
+    draws = 2 * round(sim_s * stage.sensor_rate)
+
+    def chain() -> None:
+        friction_chain(friction.code, fp, friction.initial_state(), velocity, dt, 1e-300)
+
+    rng = np.random.default_rng(0)
+    chain()
+    normal_draws(rng, 10)
+    t_friction = timed(chain, REPEATS)[1] / sim_s
+    t_draws = timed(lambda: normal_draws(rng, draws), REPEATS)[1] / sim_s
+    floor = t_friction + t_draws
+    per_step = t_friction * dt * 1e9
+    print(f"the plant's floor on the default stage, CPU s per simulated s (best of {REPEATS}):")
+    print(f"  friction step alone  {t_friction:9.3g}   ({per_step:.1f} ns per plant step)")
+    per_draw = t_draws / (2 * stage.sensor_rate) * 1e9
+    print(f"  2 normal draws/sample {t_draws:8.3g}   ({per_draw:.1f} ns per draw)")
+    print(f"  sum                  {floor:9.3g}   real-time factor at most {1.0 / floor:.0f}")
+
+
 def main() -> int:
     if shutil.which("cc") is None:
         print("no C compiler `cc`: nothing to measure")
@@ -276,6 +334,7 @@ def main() -> int:
         quiet = d.replace(sensor_noise=0.0, force_noise=0.0)
         twin_case(tmp / "b", "default stage without noise", quiet)
         twin_case(tmp / "c", "LuGre stage without noise or delay", lugre_stage())
+    plant_floor(Stage.default())
     return 0
 
 

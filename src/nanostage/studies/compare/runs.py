@@ -199,11 +199,12 @@ def run_case(case: CompareCase) -> CompareOutcome:
     t = err = None
     if case.keep:
         t, err = envelope(res.t, res.error, 4000)
+    errors = res.tracking_errors(start)
     return CompareOutcome(
         case=case,
-        nrmse_percent=res.nrmse(start),
-        rms_error_nm=res.rms_error(start) * 1e9,
-        peak_error_nm=res.peak_error(start) * 1e9,
+        nrmse_percent=errors.nrmse_percent,
+        rms_error_nm=errors.rms * 1e9,
+        peak_error_nm=errors.peak * 1e9,
         stable=res.stable,
         t=t,
         error=err,
