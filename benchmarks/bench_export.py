@@ -270,7 +270,8 @@ def twin_case(tmp: Path, label: str, stage: Stage) -> None:
         )
 
 
-@njit(cache=True)
+# compiled as the loop is (no reference counting, see sim/_loop._closed_loop)
+@njit(cache=True, _nrt=False)
 def friction_chain(code, fp, fs, velocity, dt, couple):
     """The plant's friction step over ``velocity`` (one per plant step), each step's
     velocity tied to the previous force by ``couple`` (1e-300: the value does not move,
@@ -281,7 +282,7 @@ def friction_chain(code, fp, fs, velocity, dt, couple):
     return f
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def normal_draws(rng, n):
     """``n`` standard-normal draws from numpy's generator, as the loop takes them."""
     acc = 0.0
