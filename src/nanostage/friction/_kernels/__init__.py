@@ -43,7 +43,10 @@ def step(code, p, s, v, f_hold, dt):
     return math.nan
 
 
-@njit(cache=True)
+# no reference counting (numba's private ``_nrt`` option, as the closed loop in
+# sim/_loop.py): the loops allocate nothing, and with counting every inlined model step
+# costs atomic increments and decrements of its arrays, more than a Coulomb step itself
+@njit(cache=True, _nrt=False)
 def response_loop(code, p, s, velocity, dt, out):
     """Friction for a prescribed velocity: ``velocity[k]`` held over step ``k``.
 
@@ -54,7 +57,7 @@ def response_loop(code, p, s, velocity, dt, out):
         out[k] = step(code, p, s, velocity[k], nan, dt)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def mass_loop(code, p, s, mass, dt, force, stiffness, anchor, x_out, v_out, f_out):
     """A free mass on the friction model, driven by ``force`` and a spring to ``anchor``.
 
