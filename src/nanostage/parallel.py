@@ -19,10 +19,12 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import time
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Executor, ProcessPoolExecutor
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
-from typing import TypeVar
+from dataclasses import dataclass, field
+from typing import Generic, TypeVar
 
 from . import _validate as check
 from ._signals import deferred
@@ -99,16 +101,100 @@ def parallel_map(
     """
     jobs = list(items)
     if executor is not None:
-        return _collect(executor, fn, jobs, progress)
+        return submit_map(fn, jobs, executor).results(progress)
     with process_pool(max(1, min(worker_count(workers), len(jobs)))) as pool:
         if pool is not None:
-            return _collect(pool, fn, jobs, progress)
+            return submit_map(fn, jobs, pool).results(progress)
     results = []
     for job in jobs:
         results.append(fn(job))
         if progress is not None:
             progress(results[-1])
     return results
+
+
+@dataclass(frozen=True)
+class Submitted(Generic[R]):
+    """Jobs handed to an executor by :func:`submit_map`, their results still to come.
+
+    Parameters
+    ----------
+    futures : list of concurrent.futures.Future
+        One per item, in the items' order.
+    submitted_at : float
+        ``time.perf_counter()`` when the first was handed over.
+    """
+
+    futures: list[Future]
+    submitted_at: float = field(default_factory=time.perf_counter)
+    _done_at: list[float] = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        for future in self.futures:
+            future.add_done_callback(lambda _: self._done_at.append(time.perf_counter()))
+
+    def results(self, progress: Callable[[R], None] | None = None) -> list[R]:
+        """Wait for every result, in the items' order.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called with each result, in order, as it becomes available.
+
+        Returns
+        -------
+        list
+            ``fn(item)`` for every item; the first job's exception is raised here.
+        """
+        results = []
+        for future in self.futures:
+            results.append(future.result())
+            if progress is not None:
+                progress(results[-1])
+        return results
+
+    def wall_time_s(self) -> float:
+        """Seconds from the submission to the last job's end (call after :meth:`results`).
+
+        Returns
+        -------
+        float
+            The jobs' wall time, whatever this process did while they ran.
+        """
+        return max(self._done_at, default=self.submitted_at) - self.submitted_at
+
+
+def submit_map(fn: Callable[[T], R], items: Iterable[T], executor: Executor) -> Submitted[R]:
+    """Hand ``fn`` over ``items`` to ``executor`` and return at once (:func:`parallel_map`
+    without the wait): several studies' jobs then share one pool, and this process works
+    on something else meanwhile.
+
+    Parameters
+    ----------
+    fn : callable
+        A function of one item, picklable for other processes.
+    items : iterable
+        The inputs.
+    executor : concurrent.futures.Executor
+        Where to run; its jobs run in the order submitted (a process pool's do).
+
+    Returns
+    -------
+    Submitted
+        The pending results; :meth:`Submitted.results` waits for them.
+
+    Examples
+    --------
+    >>> from concurrent.futures import ThreadPoolExecutor
+    >>> with ThreadPoolExecutor(2) as pool:
+    ...     pending = submit_map(abs, [-2, 1, -3], pool)
+    ...     pending.results()
+    [2, 1, 3]
+    """
+    # a pool forks its workers while jobs are submitted: no signal may land in a fork
+    with deferred():
+        t0 = time.perf_counter()
+        return Submitted([executor.submit(fn, job) for job in items], t0)
 
 
 @contextmanager
@@ -131,8 +217,11 @@ def process_pool(workers: int | None = None) -> Iterator[Executor | None]:
         yield None
         return
     ctx = multiprocessing.get_context("fork")
+    # imported here, once, for the forked workers to inherit
+    import threadpoolctl  # noqa: F401
+
     pool = ProcessPoolExecutor(
-        max_workers=n, mp_context=ctx, initializer=_worker_signals, initargs=(os.getpid(),)
+        max_workers=n, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
     )
     try:
         yield pool
@@ -220,6 +309,17 @@ def dask_executor(scheduler: str | None = None, workers: int | None = None) -> I
             cluster.close()
 
 
+def _worker_init(parent: int) -> None:
+    """In a worker of :func:`process_pool`: the signals of :func:`_worker_signals`, and
+    one BLAS thread (the pool's workers take the cores; OpenBLAS's own threads only
+    spin: with two of them a worker of ``nanostage reproduce`` burnt half as much CPU
+    time again on a 2-core machine, for the same results)."""
+    _worker_signals(parent)
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
 def _worker_signals(parent: int) -> None:
     """In a worker: Ctrl-C belongs to the parent (it ends the workers); SIGTERM ends it,
     and so does the parent's death, even by SIGKILL (Linux ``PR_SET_PDEATHSIG``): an
@@ -235,15 +335,3 @@ def _worker_signals(parent: int) -> None:
     prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
     if os.getppid() != parent:  # the parent died before the request took hold
         os._exit(1)
-
-
-def _collect(executor: Executor, fn, jobs: list, progress) -> list:
-    # a pool forks its workers while jobs are submitted: no signal may land in a fork
-    with deferred():
-        futures = [executor.submit(fn, job) for job in jobs]
-    results = []
-    for future in futures:
-        results.append(future.result())
-        if progress is not None:
-            progress(results[-1])
-    return results

@@ -8,12 +8,15 @@ atomic PNGs).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Protocol
 
 import numpy as np
 
+from ..parallel import submit_map
 from ..report.plotting import new_figure, save_png
 
 
@@ -229,3 +232,85 @@ def save_figures(loops: Sequence[LoopView], out: Path) -> list[tuple[str, Path, 
         path = save_png(plot(loops), Path(out) / f"analysis_{stem}.png")
         written.append((stem, path, caption))
     return written
+
+
+@dataclass(frozen=True)
+class LoopCurves:
+    """What the figures read from a loop, and nothing else: a
+    :class:`~nanostage.analysis.LoopAnalysis` without its python-control systems, which
+    do not pickle, so that other processes can draw it (:func:`start_figures`).
+
+    Parameters
+    ----------
+    label : str
+        The loop's name.
+    frequency_hz, loop_gain, sensitivity, complementary, process_sensitivity : numpy.ndarray
+        The frequency grid and the responses on it, as :class:`LoopView`.
+    crossover_hz : float
+        Gain crossover (Hz).
+    stable : bool
+        Whether the closed loop is stable.
+    """
+
+    label: str
+    frequency_hz: np.ndarray
+    loop_gain: np.ndarray
+    sensitivity: np.ndarray
+    complementary: np.ndarray
+    process_sensitivity: np.ndarray
+    crossover_hz: float
+    stable: bool
+
+    @classmethod
+    def of(cls, loop: LoopView) -> LoopCurves:
+        """The curves of ``loop`` (the same arrays, not copies).
+
+        Parameters
+        ----------
+        loop : LoopView
+            An analysed loop.
+
+        Returns
+        -------
+        LoopCurves
+            Its fields that :data:`FIGURES` draw.
+        """
+        return cls(**{f.name: getattr(loop, f.name) for f in fields(cls)})
+
+
+def start_figures(
+    loops: Sequence[LoopView], out: Path, executor: Executor
+) -> tuple[list[tuple[str, Path, str]], Callable[[], None]]:
+    """:func:`save_figures` drawn on ``executor`` (a local process pool): this returns
+    at once.
+
+    Parameters
+    ----------
+    loops : sequence of LoopAnalysis
+        The loops (their :class:`LoopCurves` go to the pool).
+    out : pathlib.Path
+        Existing folder.
+    executor : concurrent.futures.Executor
+        Where the figures are drawn.
+
+    Returns
+    -------
+    written : list of tuple
+        What :func:`save_figures` returns, the files there once ``wait()`` returned.
+    wait : callable
+        Waits for the figures (raises a drawing's error).
+    """
+    curves = tuple(LoopCurves.of(loop) for loop in loops)
+    written = [(stem, Path(out) / f"analysis_{stem}.png", caption) for stem, _, caption in FIGURES]
+    jobs = [(i, curves, path) for i, (_, path, _) in enumerate(written)]
+    pending = submit_map(_draw, jobs, executor)
+
+    def wait() -> None:
+        pending.results()
+
+    return written, wait
+
+
+def _draw(job: tuple[int, Sequence[LoopView], Path]) -> Path:
+    index, loops, path = job
+    return save_png(FIGURES[index][1](loops), path)

@@ -64,7 +64,7 @@ def save_png(fig, path: Path, dpi: int = DPI) -> Path:
     Parameters
     ----------
     fig : matplotlib.figure.Figure
-        The figure (cleared afterwards).
+        The figure (its axes are removed afterwards).
     path : pathlib.Path
         Destination PNG.
     dpi : int
@@ -79,6 +79,8 @@ def save_png(fig, path: Path, dpi: int = DPI) -> Path:
     try:
         fig.savefig(buf, format="png", dpi=dpi)
     finally:
-        # the figure is referenced by no registry: clearing drops its artists now
-        fig.clear()
+        # the figure is referenced by no registry: taking its axes off drops its artists
+        # (fig.clear() would also rebuild every axes' ticks first, 40 ms a figure)
+        for ax in tuple(fig.axes):
+            fig.delaxes(ax)
     return atomic_write_bytes(Path(path), buf.getvalue())

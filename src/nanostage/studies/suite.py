@@ -11,15 +11,17 @@ and ``report.html`` made of the studies' sections. Adding a study is its folder 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import Executor
-from dataclasses import dataclass, field
+from contextlib import contextmanager
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from .._version import __version__
 from ..compensators import ObserverConfig
 from ..io import atomic_write_text, staged_directory
+from ..parallel import can_fork, process_pool, worker_count
 from ..report.html import Section, write_page
 from ..stage import Stage
 from ._study import Setup, Side, Study, StudyResult
@@ -64,7 +66,9 @@ class Reproduced:
     def save(self, out: Path) -> Path:
         """Write every file of ``nanostage reproduce`` into ``out``, all or nothing.
 
-        Each study's files (``result.save``), ``summary.json`` and ``report.html``.
+        Each study's files (``result.save``), ``summary.json`` and ``report.html``. The
+        studies that can (``start_save``) hand their figures to a process pool forked
+        here first, and the others save in this process meanwhile.
 
         Parameters
         ----------
@@ -77,14 +81,55 @@ class Reproduced:
             ``out``.
         """
         wall = {name: getattr(r, "wall_time_s", None) for name, r in self.results.items()}
-        with staged_directory(out, meta={"wall_time_s": wall}) as staged:
-            sections = [result.save(staged) for result in self.results.values()]
+        with (
+            staged_directory(out, meta={"wall_time_s": wall}) as staged,
+            process_pool() as pool,
+        ):
+            # the paper's many short figures queued last, so that the workers end together
+            started = {
+                name: r.start_save(staged, pool)
+                for name, r in reversed(self.results.items())
+                if pool is not None and hasattr(r, "start_save")
+            }
+            saved = {n: r.save(staged) for n, r in self.results.items() if n not in started}
+            sections = [started[n]() if n in started else saved[n] for n in self.results]
             self.sections[:] = sections
             text = json.dumps(self.summary, indent=2, default=str) + "\n"
             atomic_write_text(staged / "summary.json", text)
             meta = f"nanostage {self.summary['nanostage_version']}"
             write_page(staged / "report.html", TITLE, sections, meta=meta)
         return Path(out)
+
+
+@contextmanager
+def _pool(studies: tuple[Study, ...], setup: Setup) -> Iterator[Setup]:
+    """``setup`` with one process pool that every study shares, unless it has an
+    executor, one worker or no ``fork`` (then as it is).
+
+    The studies' ``warm_up`` runs here first: the pool forks its workers at the first
+    job, and they inherit what it loaded (numba's compiled loop) instead of each loading
+    it again.
+    """
+    if setup.executor is not None or worker_count(setup.workers) <= 1 or not can_fork():
+        yield setup
+        return
+    for study in studies:
+        if hasattr(study, "warm_up"):
+            study.warm_up(setup)
+    with process_pool(setup.workers) as pool:
+        yield replace(setup, executor=pool)
+
+
+def _run(studies: tuple[Study, ...], setup: Setup) -> dict[str, StudyResult]:
+    """Every study's result, by name in the studies' order.
+
+    The studies that can (``start``) hand their jobs to the shared executor first; the
+    others then run here while those jobs run (the loop analysis beside the
+    simulations); last the started ones are collected.
+    """
+    started = {s.name: s.start(setup) for s in studies if hasattr(s, "start")}
+    ran = {s.name: s.run(setup) for s in studies if s.name not in started}
+    return {s.name: started[s.name]() if s.name in started else ran[s.name] for s in studies}
 
 
 def side_from_preset(name: str) -> Side:
@@ -232,11 +277,16 @@ def reproduce(
         compensators=extra_kinds(compensators),
         designs=dict(designs or {}),
     )
-    results = {study.name: study.run(setup) for study in studies}
-    summary: dict[str, Any] = {"nanostage_version": __version__}
-    for result in results.values():
-        summary.update(result.summary())
-    reproduced = Reproduced(results, summary)
-    if out is not None:
-        reproduced.save(out)
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread: the workers take the cores (see nanostage.parallel._worker_init)
+    with threadpool_limits(limits=1, user_api="blas"):
+        with _pool(studies, setup) as shared:
+            results = _run(studies, shared)
+        summary: dict[str, Any] = {"nanostage_version": __version__}
+        for result in results.values():
+            summary.update(result.summary())
+        reproduced = Reproduced(results, summary)
+        if out is not None:
+            reproduced.save(out)
     return reproduced

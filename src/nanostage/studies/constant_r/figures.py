@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import html
+from collections.abc import Callable
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from ...parallel import submit_map
 from ...report.html import Figure, Section, number, table
 from ...sim import SimulationResult
 from ...sim.plot import envelope
@@ -182,12 +185,54 @@ def constant_r_section(study: CruiseStudyView, out: Path) -> Section:
     Section
         Titled "Constant R at speed".
     """
-    import matplotlib.pyplot as plt
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"{FIGURE_NAME}.png"
+    _draw((study, out / f"{FIGURE_NAME}.png"))
+    return _section(study, out)
+
+
+def start_constant_r_section(
+    study: CruiseStudyView, out: Path, executor: Executor
+) -> Callable[[], Section]:
+    """:func:`constant_r_section` with the figure drawn on ``executor`` (a local process
+    pool): this returns at once, ``finish()`` waits for the figure.
+
+    Parameters
+    ----------
+    study : CruiseStudyView
+        The computed study (pickled to the pool).
+    out : pathlib.Path
+        Folder (created if missing).
+    executor : concurrent.futures.Executor
+        Where the figure is drawn.
+
+    Returns
+    -------
+    callable
+        ``finish() -> Section``.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    pending = submit_map(_draw, [(study, out / f"{FIGURE_NAME}.png")], executor)
+    section = _section(study, out)
+
+    def finish() -> Section:
+        pending.results()
+        return section
+
+    return finish
+
+
+def _draw(job: tuple[CruiseStudyView, Path]) -> Path:
+    import matplotlib.pyplot as plt
+
+    study, path = job
     plt.close(plot_constant_r(study, path))
+    return path
+
+
+def _section(study: CruiseStudyView, out: Path) -> Section:
+    path = out / f"{FIGURE_NAME}.png"
     return Section(
         TITLE, study_html(study), (Figure(FIGURE_NAME, path, CAPTION),), anchor=CONSTANT_R_ANCHOR
     )

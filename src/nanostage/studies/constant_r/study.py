@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from ... import _validate as check
-from ...parallel import parallel_map
+from ...parallel import parallel_map, submit_map
 from ...report.html import Section
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
@@ -185,6 +185,25 @@ class ConstantRResult:
 
         return constant_r_section(self, out)
 
+    def start_save(self, out: Path, executor: Executor) -> Callable[[], Section]:
+        """:meth:`save` with the figure drawn on ``executor`` (a local process pool).
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder (created if missing).
+        executor : concurrent.futures.Executor
+            Where the figure is drawn.
+
+        Returns
+        -------
+        callable
+            ``finish() -> Section``: waits for the figure.
+        """
+        from .figures import start_constant_r_section
+
+        return start_constant_r_section(self, out, executor)
+
 
 def _run_condition(job: tuple) -> tuple[list[CruiseOutcome], dict, np.ndarray]:
     """Run one condition with each controller (a job of :func:`constant_r_study`)."""
@@ -263,6 +282,50 @@ def constant_r_study(
         Metrics per run; the signals of the kept condition (the first with ``keep``, else
         the one with the largest constant/adaptive cruise RMS ratio, run again).
     """
+    jobs = _jobs(stage, plant, conditions, bandwidth_hz, seed, distance)
+    if executor is not None:
+        return start_constant_r_study(executor, jobs=jobs)()
+    t0 = time.perf_counter()
+    done = parallel_map(_run_condition, jobs, workers=workers)
+    return _collect(jobs, done, time.perf_counter() - t0)
+
+
+def start_constant_r_study(
+    executor: Executor,
+    stage: Stage | None = None,
+    *,
+    plant: Stage | None = None,
+    conditions: Sequence[Condition] | None = None,
+    bandwidth_hz: float = paper.DEFAULT_BANDWIDTH_HZ,
+    seed: int = 0,
+    distance: float = DEFAULT_DISTANCE_M,
+    jobs: list[tuple] | None = None,
+) -> Callable[[], ConstantRResult]:
+    """:func:`constant_r_study` in two halves: hand the conditions to ``executor`` now
+    (this returns at once), collect the result with the returned ``finish()``.
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor
+        Where the conditions run.
+    stage, plant, conditions, bandwidth_hz, seed, distance
+        As :func:`constant_r_study`.
+    jobs : list of tuple, optional
+        The jobs already made from them (by :func:`constant_r_study`).
+
+    Returns
+    -------
+    callable
+        ``finish() -> ConstantRResult``.
+    """
+    if jobs is None:
+        jobs = _jobs(stage, plant, conditions, bandwidth_hz, seed, distance)
+    pending = submit_map(_run_condition, jobs, executor)
+    return lambda: _collect(jobs, pending.results(), pending.wall_time_s())
+
+
+def _jobs(stage, plant, conditions, bandwidth_hz, seed, distance) -> list[tuple]:
+    """The checked arguments of :func:`constant_r_study` as one job per condition."""
     base = Stage.default() if stage is None else stage
     if not isinstance(base, Stage):
         raise ValueError(f"stage must be a nanostage.Stage, got {type(base).__name__}")
@@ -275,13 +338,21 @@ def constant_r_study(
     labels = [c.label for c in conds]
     if len(set(labels)) != len(labels):
         raise ValueError(f"condition labels must be unique, got {labels}")
-    t0 = time.perf_counter()
     telling = next((c for c in conds if c.keep), None)
-    jobs = [(cond, base, plant, bw, seed, distance, cond is telling) for cond in conds]
+    return [(cond, base, plant, bw, seed, distance, cond is telling) for cond in conds]
+
+
+def _collect(jobs: list[tuple], done: list, wall: float) -> ConstantRResult:
+    """The result of :func:`constant_r_study` from its jobs and their outcomes (``wall``:
+    the jobs' wall time, s)."""
+    t0 = time.perf_counter()
+    conds = tuple(job[0] for job in jobs)
+    _, base, plant, bw, seed, distance, _ = jobs[0]
+    telling = next((job[0] for job in jobs if job[6]), None)
     outcomes: list[CruiseOutcome] = []
     kept: dict[str, SimulationResult] = {}
     kept_mask = np.zeros(0, dtype=bool)
-    for out, k, mask in parallel_map(_run_condition, jobs, executor=executor, workers=workers):
+    for out, k, mask in done:
         outcomes += out
         if k:
             kept, kept_mask = k, mask
@@ -307,7 +378,7 @@ def constant_r_study(
         bandwidth_hz=bw,
         seed=seed,
         distance=float(distance),
-        wall_time_s=time.perf_counter() - t0,
+        wall_time_s=wall + time.perf_counter() - t0,
     )
 
 
@@ -328,6 +399,39 @@ class ConstantRStudy:
 
     name: str = "constant_r"
     steps: int = 1
+
+    def start(self, setup: Setup) -> Callable[[], ConstantRResult]:
+        """Hand the conditions to ``setup.executor`` and return at once (with none: run
+        now); ``finish()`` returns what :meth:`run` would.
+
+        Parameters
+        ----------
+        setup : Setup
+            As :meth:`run`.
+
+        Returns
+        -------
+        callable
+            ``finish() -> ConstantRResult``.
+        """
+        if setup.executor is None:
+            result = self.run(setup)
+            return lambda: result
+        finish = start_constant_r_study(
+            setup.executor,
+            setup.stage,
+            plant=setup.plant,
+            bandwidth_hz=setup.bandwidth_hz,
+            seed=setup.seed,
+        )
+
+        def done() -> ConstantRResult:
+            result = finish()
+            if setup.progress is not None:
+                setup.progress("constant-R study")
+            return result
+
+        return done
 
     def run(self, setup: Setup) -> ConstantRResult:
         """Run :func:`constant_r_study` with the shared setup.

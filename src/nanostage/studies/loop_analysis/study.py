@@ -6,12 +6,14 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ...analysis import Analysis, LoopAnalysis, analyze, analyze_loop, loop_label
-from ...analysis.figures import save_figures
+from ...analysis.figures import save_figures, start_figures
 from ...analysis.result import METRICS
 from ...compensators import ObserverConfig
 from ...io import atomic_write_text
@@ -74,11 +76,45 @@ class LoopAnalysisResult:
         Section
             A table of the margins and the four figures.
         """
+        return self.start_save(out)()
+
+    def start_save(self, out: Path, executor: Executor | None = None) -> Callable[[], Section]:
+        """:meth:`save` with the figures drawn on ``executor`` (a local process pool);
+        without one they are drawn here, before this returns.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            The output folder.
+        executor : concurrent.futures.Executor, optional
+            Where the figures are drawn.
+
+        Returns
+        -------
+        callable
+            ``finish() -> Section``: waits for the figures.
+        """
         out = Path(out)
         record = {**self.analysis.to_dict(), "bandwidth_hz": self.bandwidth_hz}
         record["loops"][self.adaptive.label] = self.adaptive.metrics()
         atomic_write_text(out / "analysis.json", json.dumps(record, indent=2) + "\n")
-        figures = save_figures(self.loops, out)
+        if executor is None:
+            figures = save_figures(self.loops, out)
+
+            def wait() -> None:
+                return None
+
+        else:
+            figures, wait = start_figures(self.loops, out, executor)
+        section = self._section(figures)
+
+        def finish() -> Section:
+            wait()
+            return section
+
+        return finish
+
+    def _section(self, figures: list[tuple[str, Path, str]]) -> Section:
         keys = ("stable", *METRICS, "observer_bandwidth_hz")
         rows = []
         for loop in self.loops:

@@ -12,12 +12,13 @@ N. Each figure function gets only the runs it draws, so the figures can be rende
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ...parallel import parallel_map
+from ...parallel import parallel_map, submit_map
 from ...report.plotting import new_figure, save_png
 from ...sim.plot import draw_tracking, envelope
 from ...trajectory import Trajectory
@@ -410,7 +411,7 @@ def _draw(job: tuple[Callable[..., Path], tuple]) -> Path:
 
 
 def save_paper_figures(
-    rep: StudyView, out_dir: Path, workers: int | None = None
+    rep: StudyView, out_dir: Path, workers: int | None = None, executor: Executor | None = None
 ) -> dict[str, Path]:
     """Write the counterparts of the paper's Figs. 3 to 10 and two friction figures as PNGs.
 
@@ -428,6 +429,8 @@ def save_paper_figures(
     workers : int, optional
         Processes drawing the figures (:func:`~nanostage.parallel.parallel_map`; each
         gets only the runs of its figure); the CPU count if omitted, 1 to draw here.
+    executor : concurrent.futures.Executor, optional
+        Draw there instead (``workers`` is then ignored).
 
     Returns
     -------
@@ -442,7 +445,60 @@ def save_paper_figures(
     >>> sorted(paths)[0]  # doctest: +SKIP
     'fig03_trajectory'
     """
+    if executor is not None:
+        paths, wait = start_paper_figures(rep, out_dir, executor)
+        wait()
+        return paths
+    jobs = _figure_jobs(rep, Path(out_dir))
+    paths = parallel_map(_draw, jobs.values(), workers=workers)
+    return dict(zip(jobs, paths, strict=True))
+
+
+def start_paper_figures(
+    rep: StudyView, out_dir: Path, executor: Executor
+) -> tuple[dict[str, Path], Callable[[], None]]:
+    """:func:`save_paper_figures` in two halves: hand the figures to ``executor`` now
+    (this returns at once), wait for them with the returned ``wait()``.
+
+    Parameters
+    ----------
+    rep : StudyView
+        The study.
+    out_dir : pathlib.Path
+        Folder to write into (created if missing).
+    executor : concurrent.futures.Executor
+        Where the figures are drawn, longest first; it must write into this machine's
+        ``out_dir`` (a local process pool).
+
+    Returns
+    -------
+    paths : dict of str to pathlib.Path
+        What :func:`save_paper_figures` returns, the files written once ``wait()``
+        has returned.
+    wait : callable
+        Waits for the figures (raises a drawing's error).
+    """
     out = Path(out_dir)
+    jobs = _figure_jobs(rep, out)
+    # the figures of whole runs (the linear move's 360,000 samples) take longest
+    names = sorted(jobs, key=lambda name: name not in _LONG)
+    pending = submit_map(_draw, [jobs[name] for name in names], executor)
+    paths = {name: out / f"{name}.png" for name in jobs}
+
+    def wait() -> None:
+        for name, path in zip(names, pending.results(), strict=True):
+            if Path(path) != paths[name]:  # pragma: no cover - each figure writes its own
+                raise RuntimeError(f"figure {name} was written to {path}, not {paths[name]}")
+
+    return paths, wait
+
+
+#: the figures that take longest to draw (:func:`start_paper_figures` submits them first)
+_LONG = frozenset({"friction_linear", "fig03_trajectory"})
+
+
+def _figure_jobs(rep: StudyView, out: Path) -> dict[str, tuple[Callable[..., Path], tuple]]:
+    """Figure name to ``(function, arguments)`` drawing it into ``out``, paper's order."""
     out.mkdir(parents=True, exist_ok=True)
 
     def dest(name: str) -> Path:
@@ -492,5 +548,4 @@ def save_paper_figures(
             dest("friction_linear"),
         ),
     )
-    paths = parallel_map(_draw, jobs.values(), workers=workers)
-    return dict(zip(jobs, paths, strict=True))
+    return jobs

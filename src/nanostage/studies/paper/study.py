@@ -22,7 +22,7 @@ from ... import _validate as check
 from ...compensators import CompensatorConfig, ObserverConfig
 from ...control import PID
 from ...io import atomic_write_text
-from ...parallel import can_fork, parallel_map, worker_count
+from ...parallel import can_fork, parallel_map, submit_map, worker_count
 from ...report.html import Section
 from ...sim import SimulationResult, simulate
 from ...stage import Stage
@@ -311,18 +311,51 @@ class Reproduction:
         Section
             The study's part of ``report.html`` (header, comparison, tables, figures).
         """
-        from .figures import save_paper_figures
+        return self.start_save(out)()
+
+    def start_save(self, out: Path, executor: Executor | None = None) -> Callable[[], Section]:
+        """:meth:`save` in two halves: the figures go to ``executor`` now, ``finish()``
+        writes the rest and waits for them.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder to write into (created if missing).
+        executor : concurrent.futures.Executor, optional
+            A local process pool to draw the figures in (they are written into ``out``
+            there); without one they are drawn by a pool made here, before this returns.
+
+        Returns
+        -------
+        callable
+            ``finish() -> Section``, the study's part of ``report.html``.
+        """
+        from .figures import save_paper_figures, start_paper_figures
         from .section import paper_section
 
         out = Path(out)
-        figures = save_paper_figures(self, out)
-        if self.compensators:
-            from .compensators import save_compensator_figure
+        if executor is None:
+            figures = save_paper_figures(self, out)
 
-            figures["compensators"] = save_compensator_figure(self, out / "compensators.png")
-        atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
-        atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
-        return paper_section(self, figures)
+            def wait() -> None:
+                return None
+
+        else:
+            figures, wait = start_paper_figures(self, out, executor)
+
+        def finish() -> Section:
+            atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
+            atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
+            drawn = dict(figures)
+            if self.compensators:
+                from .compensators import save_compensator_figure
+
+                drawn["compensators"] = save_compensator_figure(self, out / "compensators.png")
+            section = paper_section(self, drawn)
+            wait()
+            return section
+
+        return finish
 
 
 def _pid_dict(pid: PID) -> dict[str, float]:
@@ -451,6 +484,65 @@ def run_papers(
     list of Reproduction
         One per side, in order (``others`` empty).
     """
+    jobs, assemble = _plan(sides, config, adaptive, seed, compensators, designs)
+    if executor is not None:
+        return start_papers(sides, executor, planned=(jobs, assemble))(progress)
+    n_workers = worker_count(workers)
+    t0 = time.perf_counter()
+    if n_workers > 1 and can_fork():
+        warm_up(sides[0], config or ObserverConfig.paper())
+    done = parallel_map(_run_job, jobs, workers=n_workers, progress=progress)
+    return assemble(done, time.perf_counter() - t0)
+
+
+def start_papers(
+    sides: tuple[Side, ...],
+    executor: Executor,
+    *,
+    config: ObserverConfig | None = None,
+    adaptive: ObserverConfig | None = None,
+    seed: int = 0,
+    compensators: Sequence[str] | str = PAPER_KINDS,
+    designs: Mapping[str, ObserverConfig | CompensatorConfig] | None = None,
+    planned: tuple | None = None,
+) -> Callable[..., list[Reproduction]]:
+    """:func:`run_papers` in two halves: hand the runs to ``executor`` now, collect later.
+
+    The runs are submitted and this returns at once: the caller works on something else
+    while they run (``nanostage reproduce`` its loop analysis), then calls the returned
+    ``finish``.
+
+    Parameters
+    ----------
+    sides : tuple of Side
+        The stages (at least one).
+    executor : concurrent.futures.Executor
+        Where the runs go (a process pool, a Dask client's executor).
+    config, adaptive, seed, compensators, designs
+        As :func:`run_paper`.
+    planned : tuple, optional
+        The jobs already planned (by :func:`run_papers`).
+
+    Returns
+    -------
+    callable
+        ``finish(progress=None) -> list of Reproduction``: waits for the runs (calling
+        ``progress`` with each :class:`RunOutcome`, in the runs' order) and returns one
+        study per side.
+    """
+    jobs, assemble = planned or _plan(sides, config, adaptive, seed, compensators, designs)
+    pending = submit_map(_run_job, jobs, executor)
+
+    def finish(progress: Callable[[RunOutcome], None] | None = None) -> list[Reproduction]:
+        done = pending.results(progress)
+        return assemble(done, pending.wall_time_s())
+
+    return finish
+
+
+def _plan(sides, config, adaptive, seed, compensators, designs):
+    """The jobs of :func:`run_papers` (longest first) and ``assemble(done, wall)``, which
+    turns their outcomes into one :class:`Reproduction` per side."""
     config = ObserverConfig.paper() if config is None else config
     if adaptive is None:
         adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
@@ -488,47 +580,53 @@ def run_papers(
             )
     # longest runs first, so the pool ends together
     order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][0]))
-    n_workers = worker_count(workers)
-    t0 = time.perf_counter()
-    if executor is None and n_workers > 1 and can_fork():
-        # compile (or load) the loop here once: the forked workers inherit it
-        s0 = sides[0].stage
-        simulate(
-            s0 if sides[0].plant is None else sides[0].plant,
-            sine(1e-6, 100.0, 0.002, s0.control_rate),
-            pids[0],
-            config.build(s0.mass, s0.force_constant, s0.control_period),
-        )
-    done = parallel_map(
-        _run_job,
-        [jobs[j] for j in order],
-        executor=executor,
-        workers=n_workers,
-        progress=progress,
+
+    def assemble(done: list[RunOutcome], wall: float) -> list[Reproduction]:
+        outcomes: list[list[RunOutcome | None]] = [[None] * len(specs) for _ in sides]
+        for j, outcome in zip(order, done, strict=True):
+            n, i = where[j]
+            outcomes[n][i] = outcome
+        return [
+            Reproduction(
+                outcomes=[o for o in outcomes[n] if o is not None],
+                stage=side.stage,
+                plant=side.stage if side.plant is None else side.plant,
+                pid=pids[n],
+                config=config,
+                adaptive=adaptive,
+                bandwidth_hz=side.bandwidth_hz,
+                seed=seed,
+                wall_time_s=wall,
+                label=side.label,
+                pid_options=dict(side.pid_options),
+                compensators=extras,
+                designs=tuple(sorted(designs.items())),
+            )
+            for n, side in enumerate(sides)
+        ]
+
+    return [jobs[j] for j in order], assemble
+
+
+def warm_up(side: Side, config: ObserverConfig) -> None:
+    """Compile (or load from numba's cache) the closed loop in this process, so the
+    worker processes forked afterwards inherit it instead of loading it each.
+
+    Parameters
+    ----------
+    side : Side
+        The stage and PID design of the run.
+    config : ObserverConfig
+        The observer tuning.
+    """
+    s0 = side.stage
+    pid, _ = build_controller(Controller.PID, s0, side.bandwidth_hz, pid_options=side.pid_options)
+    simulate(
+        s0 if side.plant is None else side.plant,
+        sine(1e-6, 100.0, 0.002, s0.control_rate),
+        pid,
+        config.build(s0.mass, s0.force_constant, s0.control_period),
     )
-    wall = time.perf_counter() - t0
-    outcomes: list[list[RunOutcome | None]] = [[None] * len(specs) for _ in sides]
-    for j, outcome in zip(order, done, strict=True):
-        n, i = where[j]
-        outcomes[n][i] = outcome
-    return [
-        Reproduction(
-            outcomes=[o for o in outcomes[n] if o is not None],
-            stage=side.stage,
-            plant=side.stage if side.plant is None else side.plant,
-            pid=pids[n],
-            config=config,
-            adaptive=adaptive,
-            bandwidth_hz=side.bandwidth_hz,
-            seed=seed,
-            wall_time_s=wall,
-            label=side.label,
-            pid_options=dict(side.pid_options),
-            compensators=extras,
-            designs=tuple(sorted(designs.items())),
-        )
-        for n, side in enumerate(sides)
-    ]
 
 
 def _cost(spec: RunSpec) -> float:
@@ -558,6 +656,53 @@ class PaperStudy:
     steps_per_stage: int = len(paper_runs())
     steps_per_compensator: int = len(paper_runs(("dob",))) - len(paper_runs())
 
+    def warm_up(self, setup: Setup) -> None:
+        """Load the closed loop here, for worker processes forked later (:func:`warm_up`).
+
+        Parameters
+        ----------
+        setup : Setup
+            The shared setup (its main stage and observer tuning).
+        """
+        side = Side(setup.label, setup.stage, setup.plant, setup.bandwidth_hz, setup.pid_options)
+        warm_up(side, setup.config)
+
+    def start(self, setup: Setup) -> Callable[[], Reproduction]:
+        """Hand the runs to ``setup.executor`` and return at once (with none: run now).
+
+        Parameters
+        ----------
+        setup : Setup
+            As :meth:`run`.
+
+        Returns
+        -------
+        callable
+            ``finish()``: waits for the runs (reporting their progress steps) and
+            returns what :meth:`run` would.
+        """
+        if setup.executor is None:
+            result = self.run(setup)
+            return lambda: result
+        first = Side(
+            setup.label, setup.stage, setup.plant, setup.bandwidth_hz, dict(setup.pid_options)
+        )
+        finish = start_papers(
+            (first, *setup.others),
+            setup.executor,
+            config=setup.config,
+            adaptive=setup.adaptive,
+            seed=setup.seed,
+            compensators=setup.compensators,
+            designs=dict(setup.designs),
+        )
+
+        def done() -> Reproduction:
+            reps = finish(_steps(setup))
+            return replace(reps[0], others=tuple(reps[1:]))
+
+        return done
+
     def run(self, setup: Setup) -> Reproduction:
         """Run :func:`run_paper` with the shared setup.
 
@@ -571,7 +716,6 @@ class PaperStudy:
         Reproduction
             The study.
         """
-        step = setup.progress
         return run_paper(
             setup.stage,
             plant=setup.plant,
@@ -581,10 +725,15 @@ class PaperStudy:
             seed=setup.seed,
             workers=setup.workers,
             executor=setup.executor,
-            progress=None if step is None else (lambda o: step(o.spec.name)),
+            progress=_steps(setup),
             pid_options=dict(setup.pid_options),
             label=setup.label,
             others=setup.others,
             compensators=setup.compensators,
             designs=dict(setup.designs),
         )
+
+
+def _steps(setup: Setup) -> Callable[[RunOutcome], None] | None:
+    step = setup.progress
+    return None if step is None else (lambda o: step(o.spec.name))
