@@ -312,8 +312,9 @@ def dask_executor(scheduler: str | None = None, workers: int | None = None) -> I
 def _worker_init(parent: int) -> None:
     """In a worker of :func:`process_pool`: the signals of :func:`_worker_signals`, and
     one BLAS thread (the pool's workers take the cores; OpenBLAS's own threads only
-    spin: with two of them a worker of ``nanostage reproduce`` burnt half as much CPU
-    time again on a 2-core machine, for the same results)."""
+    spin: with two of them, its default on 2 cores, ``nanostage reproduce --workers 1``
+    spent 37 % more CPU time on the paper's runs and twice as much on the constant-R
+    study, for the same results)."""
     _worker_signals(parent)
     from threadpoolctl import threadpool_limits
 
