@@ -53,11 +53,15 @@ class Reproduced:
         The contents of ``summary.json``.
     sections : list of Section
         The report's sections, filled by :meth:`save`.
+    workers : int, optional
+        Processes of the pool :meth:`save` draws the figures in, the CPU count if
+        omitted (1: no pool, each study saves as its ``save`` does).
     """
 
     results: dict[str, StudyResult]
     summary: dict[str, Any]
     sections: list[Section] = field(default_factory=list)
+    workers: int | None = None
 
     def __getitem__(self, name: str) -> StudyResult:
         """The result of one study, e.g. ``reproduced["paper"]``."""
@@ -67,8 +71,8 @@ class Reproduced:
         """Write every file of ``nanostage reproduce`` into ``out``, all or nothing.
 
         Each study's files (``result.save``), ``summary.json`` and ``report.html``. The
-        studies that can (``start_save``) hand their figures to a process pool forked
-        here first, and the others save in this process meanwhile.
+        studies that can (``start_save``) hand their figures to a process pool of
+        ``workers`` forked here first, and the others save in this process meanwhile.
 
         Parameters
         ----------
@@ -83,7 +87,7 @@ class Reproduced:
         wall = {name: getattr(r, "wall_time_s", None) for name, r in self.results.items()}
         with (
             staged_directory(out, meta={"wall_time_s": wall}) as staged,
-            process_pool() as pool,
+            process_pool(self.workers) as pool,
         ):
             # the paper's many short figures queued last, so that the workers end together
             started = {
@@ -286,7 +290,7 @@ def reproduce(
         summary: dict[str, Any] = {"nanostage_version": __version__}
         for result in results.values():
             summary.update(result.summary())
-        reproduced = Reproduced(results, summary)
+        reproduced = Reproduced(results, summary, workers=workers)
         if out is not None:
             reproduced.save(out)
     return reproduced
