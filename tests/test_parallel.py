@@ -20,6 +20,9 @@ def _square(x: float) -> float:
 
 
 def _blas_threads(_: int) -> list[int]:
+    # SciPy's OpenBLAS is NumPy's sibling, not the same library: inherited from the parent
+    # or loaded here, it too runs one thread
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_info
 
     return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
@@ -61,6 +64,27 @@ def test_pool_workers_use_one_blas_thread():
     with process_pool(2) as pool:
         counts = submit_map(_blas_threads, [0, 1], pool).results()
     assert all(c and set(c) == {1} for c in counts), counts
+
+
+def test_reproduce_runs_blas_on_one_thread_and_restores_it(monkeypatch):
+    # threadpoolctl: the limit holds both OpenBLAS libraries while reproduce runs (the loop
+    # analysis calls SciPy's), and the process's own setting comes back afterwards
+    from threadpoolctl import threadpool_info
+
+    import nanostage.studies.suite as suite
+
+    before = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+    seen = []
+
+    def record(studies, setup):
+        seen.extend(lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas")
+        return {}
+
+    monkeypatch.setattr(suite, "_run", record)
+    suite.reproduce(studies=(), workers=1)
+    assert len(seen) >= 2 and set(seen) == {1}  # NumPy's and SciPy's
+    after = [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+    assert after[: len(before)] == before
 
 
 def test_loop_curves_pickle_and_draw_the_same_figure(tmp_path):

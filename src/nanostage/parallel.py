@@ -318,7 +318,9 @@ def _worker_init(parent: int) -> None:
     _worker_signals(parent)
     from threadpoolctl import threadpool_limits
 
+    # the libraries loaded (inherited), and an OpenBLAS loaded later in the worker
     threadpool_limits(limits=1, user_api="blas")
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 
 def _worker_signals(parent: int) -> None:

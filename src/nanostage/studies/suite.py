@@ -281,9 +281,11 @@ def reproduce(
         compensators=extra_kinds(compensators),
         designs=dict(designs or {}),
     )
+    import scipy.linalg  # noqa: F401
     from threadpoolctl import threadpool_limits
 
-    # one BLAS thread: the workers take the cores (see nanostage.parallel._worker_init)
+    # one BLAS thread: the workers take the cores (see nanostage.parallel._worker_init);
+    # SciPy's OpenBLAS (not NumPy's) is loaded first, so that the limit holds it too
     with threadpool_limits(limits=1, user_api="blas"):
         with _pool(studies, setup) as shared:
             results = _run(studies, shared)
