@@ -2,7 +2,8 @@
 
 from .data import DEFAULT_BANDWIDTH_HZ, PAPER_RESULTS, PaperResult
 from .runs import RunOutcome, RunSpec, linear_move, metric_start, paper_runs, run_one
-from .study import PaperStudy, Reproduction, run_paper
+from .schedule import PaperStudy, run_paper
+from .study import Reproduction
 
 __all__ = [
     "DEFAULT_BANDWIDTH_HZ",

@@ -423,7 +423,7 @@ def save_paper_figures(
     Parameters
     ----------
     rep : StudyView
-        The study, from :func:`~nanostage.studies.paper.study.run_paper`.
+        The study, from :func:`~nanostage.studies.paper.schedule.run_paper`.
     out_dir : pathlib.Path
         Folder to write into (created if missing).
     workers : int, optional
