@@ -1,37 +1,32 @@
-"""The founding paper's study on a stage: the sine sweep and the linear move, as a result.
+"""The founding paper's study on a stage, as a result.
 
-:func:`run_paper` runs the 27 runs of :func:`~nanostage.studies.paper.runs.paper_runs`;
-:class:`Reproduction` holds their metrics and the figure runs' signals, the headline
+:class:`Reproduction` holds the metrics of the runs of
+:func:`~nanostage.studies.paper.runs.paper_runs` and the figure runs' signals, the headline
 figures (:meth:`Reproduction.headline`), and writes its tables, figures and report
-section (:meth:`Reproduction.save`). :class:`PaperStudy` is its entry in the list of
-studies ``nanostage reproduce`` runs.
+section (:meth:`Reproduction.save`). Running them is
+:func:`~nanostage.studies.paper.schedule.run_paper`'s.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from concurrent.futures import Executor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ... import _validate as check
-from ...compensators import CompensatorConfig, ObserverConfig
+from ...compensators import ObserverConfig
 from ...control import PID
 from ...io import atomic_write_text
-from ...parallel import can_fork, parallel_map, worker_count
 from ...report.html import Section
-from ...sim import SimulationResult, simulate
+from ...sim import SimulationResult
 from ...stage import Stage
-from ...trajectory import sine
 from .._files import csv_text
-from .._study import Setup, Side
-from ..controllers import Controller, build_controller
+from ..controllers import Controller
 from . import data
-from .runs import PAPER_KINDS, RunOutcome, RunSpec, extra_kinds, paper_runs, run_one
+from .runs import RunOutcome
 
 
 @dataclass(frozen=True)
@@ -311,18 +306,51 @@ class Reproduction:
         Section
             The study's part of ``report.html`` (header, comparison, tables, figures).
         """
-        from .figures import save_paper_figures
+        return self.start_save(out)()
+
+    def start_save(self, out: Path, executor: Executor | None = None) -> Callable[[], Section]:
+        """:meth:`save` in two halves: the figures go to ``executor`` now, ``finish()``
+        writes the rest and waits for them.
+
+        Parameters
+        ----------
+        out : pathlib.Path
+            Folder to write into (created if missing).
+        executor : concurrent.futures.Executor, optional
+            A local process pool to draw the figures in (they are written into ``out``
+            there); without one they are drawn by a pool made here, before this returns.
+
+        Returns
+        -------
+        callable
+            ``finish() -> Section``, the study's part of ``report.html``.
+        """
+        from .figures import save_paper_figures, start_paper_figures
         from .section import paper_section
 
         out = Path(out)
-        figures = save_paper_figures(self, out)
-        if self.compensators:
-            from .compensators import save_compensator_figure
+        if executor is None:
+            figures = save_paper_figures(self, out)
 
-            figures["compensators"] = save_compensator_figure(self, out / "compensators.png")
-        atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
-        atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
-        return paper_section(self, figures)
+            def wait() -> None:
+                return None
+
+        else:
+            figures, wait = start_paper_figures(self, out, executor)
+
+        def finish() -> Section:
+            atomic_write_text(out / "sine_nrmse.csv", csv_text(self.sine_rows()))
+            atomic_write_text(out / "linear.csv", csv_text(self.linear_rows()))
+            drawn = dict(figures)
+            if self.compensators:
+                from .compensators import save_compensator_figure
+
+                drawn["compensators"] = save_compensator_figure(self, out / "compensators.png")
+            section = paper_section(self, drawn)
+            wait()
+            return section
+
+        return finish
 
 
 def _pid_dict(pid: PID) -> dict[str, float]:
@@ -334,257 +362,3 @@ def _pid_dict(pid: PID) -> dict[str, float]:
         "nonlinear_gain": pid.nonlinear_gain,
         "nonlinear_width": pid.nonlinear_width,
     }
-
-
-def _run_job(job: tuple) -> RunOutcome:
-    return run_one(*job)
-
-
-def run_paper(
-    stage: Stage | None = None,
-    *,
-    plant: Stage | None = None,
-    config: ObserverConfig | None = None,
-    adaptive: ObserverConfig | None = None,
-    bandwidth_hz: float = data.DEFAULT_BANDWIDTH_HZ,
-    seed: int = 0,
-    workers: int | None = None,
-    executor: Executor | None = None,
-    progress: Callable[[RunOutcome], None] | None = None,
-    pid_options: dict[str, float] | None = None,
-    label: str = "default",
-    others: tuple[Side, ...] = (),
-    compensators: Sequence[str] | str = PAPER_KINDS,
-    designs: Mapping[str, ObserverConfig | CompensatorConfig] | None = None,
-) -> Reproduction:
-    """Run the founding paper's study (24 sine runs, 3 linear-move runs).
-
-    Every run uses the PID ``PID.for_stage(stage, bandwidth_hz)`` and observers built
-    from ``stage`` (the nominal stage), and simulates ``plant``. Sines run for one
-    start-up period plus two evaluated periods; their metrics cover the two evaluated
-    periods. The linear move (10 mm with return, 1 s rests) is evaluated over its whole
-    length. Independent runs go to :func:`~nanostage.parallel.parallel_map`; results do
-    not depend on the number of workers.
-
-    Parameters
-    ----------
-    stage : Stage, optional
-        The nominal stage; ``Stage.default()`` if omitted.
-    plant : Stage, optional
-        The stage simulated; ``stage`` if omitted.
-    config : ObserverConfig, optional
-        Observer tuning with constant R; the paper's if omitted.
-    adaptive : ObserverConfig, optional
-        Observer tuning with velocity-scaled R; the paper's Q and R with
-        ``VelocityScaledR.paper()`` if omitted.
-    bandwidth_hz : float
-        PID crossover (Hz).
-    seed : int
-        Noise seed of every run.
-    workers : int, optional
-        Processes to use; the machine's CPU count if omitted.
-    executor : concurrent.futures.Executor, optional
-        Run there instead (``workers`` is then ignored).
-    progress : callable, optional
-        Called with each :class:`RunOutcome` as it completes.
-    pid_options : dict, optional
-        Further arguments of :meth:`PID.for_stage` (a preset's PID design).
-    label : str
-        Name of the stage in the report and ``summary.json``.
-    others : tuple of Side
-        Further stages to run the same study on, in the same parallel map; their
-        results are the returned study's ``others``.
-    compensators : sequence of str or ``"all"``
-        Compensator kinds; each but the paper's two (:data:`~.runs.PAPER_KINDS`, whose
-        runs are the study's own) adds its 12 sines and its linear move, designed on the
-        nominal stage by its class's ``for_stage`` (the DOB and the ESO matched to the
-        Kalman observer's bandwidth), on every stage.
-    designs : mapping, optional
-        Kind to a file's design (:func:`~nanostage.compensators.load_design`, e.g. what
-        ``nanostage tune --compensator KIND`` wrote), used instead of the kind's default
-        design for those of ``compensators``.
-
-    Returns
-    -------
-    Reproduction
-        Metrics of every run, the figure runs' signals, and what was used.
-    """
-    stage = Stage.default() if stage is None else stage
-    first = Side(label, stage, plant, bandwidth_hz, dict(pid_options or {}))
-    reps = run_papers(
-        (first, *others),
-        config=config,
-        adaptive=adaptive,
-        seed=seed,
-        workers=workers,
-        executor=executor,
-        progress=progress,
-        compensators=compensators,
-        designs=designs,
-    )
-    return replace(reps[0], others=tuple(reps[1:]))
-
-
-def run_papers(
-    sides: tuple[Side, ...],
-    *,
-    config: ObserverConfig | None = None,
-    adaptive: ObserverConfig | None = None,
-    seed: int = 0,
-    workers: int | None = None,
-    executor: Executor | None = None,
-    progress: Callable[[RunOutcome], None] | None = None,
-    compensators: Sequence[str] | str = PAPER_KINDS,
-    designs: Mapping[str, ObserverConfig | CompensatorConfig] | None = None,
-) -> list[Reproduction]:
-    """The paper's study on several stages, every run in one parallel map.
-
-    Parameters
-    ----------
-    sides : tuple of Side
-        The stages (at least one).
-    config, adaptive, seed, workers, executor, progress, compensators, designs
-        As :func:`run_paper`.
-
-    Returns
-    -------
-    list of Reproduction
-        One per side, in order (``others`` empty).
-    """
-    config = ObserverConfig.paper() if config is None else config
-    if adaptive is None:
-        adaptive = ObserverConfig(config.Q, config.R, ObserverConfig.paper(True).r_schedule)
-    seed = check.integer("seed", seed, 0, 2**32 - 1)
-    extras = extra_kinds(compensators)
-    designs = dict(designs or {})
-    unused = sorted(set(designs) - set(extras))
-    if unused:
-        raise ValueError(
-            f"designs are for the further compensators ({', '.join(extras) or 'none'}), "
-            f"got a design for {', '.join(unused)}"
-        )
-    specs = paper_runs(extras)
-    pids, jobs, where = [], [], []
-    for n, side in enumerate(sides):
-        plant = side.stage if side.plant is None else side.plant
-        pid, _ = build_controller(
-            Controller.PID, side.stage, side.bandwidth_hz, pid_options=side.pid_options
-        )
-        pids.append(pid)
-        for i, spec in enumerate(specs):
-            where.append((n, i))
-            jobs.append(
-                (
-                    spec,
-                    side.stage,
-                    plant,
-                    side.bandwidth_hz,
-                    config,
-                    adaptive,
-                    seed,
-                    side.pid_options,
-                    designs.get(str(spec.controller)),
-                )
-            )
-    # longest runs first, so the pool ends together
-    order = sorted(range(len(jobs)), key=lambda j: -_cost(jobs[j][0]))
-    n_workers = worker_count(workers)
-    t0 = time.perf_counter()
-    if executor is None and n_workers > 1 and can_fork():
-        # compile (or load) the loop here once: the forked workers inherit it
-        s0 = sides[0].stage
-        simulate(
-            s0 if sides[0].plant is None else sides[0].plant,
-            sine(1e-6, 100.0, 0.002, s0.control_rate),
-            pids[0],
-            config.build(s0.mass, s0.force_constant, s0.control_period),
-        )
-    done = parallel_map(
-        _run_job,
-        [jobs[j] for j in order],
-        executor=executor,
-        workers=n_workers,
-        progress=progress,
-    )
-    wall = time.perf_counter() - t0
-    outcomes: list[list[RunOutcome | None]] = [[None] * len(specs) for _ in sides]
-    for j, outcome in zip(order, done, strict=True):
-        n, i = where[j]
-        outcomes[n][i] = outcome
-    return [
-        Reproduction(
-            outcomes=[o for o in outcomes[n] if o is not None],
-            stage=side.stage,
-            plant=side.stage if side.plant is None else side.plant,
-            pid=pids[n],
-            config=config,
-            adaptive=adaptive,
-            bandwidth_hz=side.bandwidth_hz,
-            seed=seed,
-            wall_time_s=wall,
-            label=side.label,
-            pid_options=dict(side.pid_options),
-            compensators=extras,
-            designs=tuple(sorted(designs.items())),
-        )
-        for n, side in enumerate(sides)
-    ]
-
-
-def _cost(spec: RunSpec) -> float:
-    if spec.kind == "linear":
-        return 60.0
-    return (data.SINE_STARTUP_PERIODS + data.SINE_EVALUATED_PERIODS) / spec.frequency_hz
-
-
-@dataclass(frozen=True)
-class PaperStudy:
-    """The founding paper's study, as ``nanostage reproduce`` runs it.
-
-    Parameters
-    ----------
-    name : str
-        Key of its result and its summary entries.
-    steps : int
-        Progress steps it reports on one stage (one per run).
-    steps_per_stage : int
-        Further steps per stage of ``Setup.others``.
-    steps_per_compensator : int
-        Further steps per compensator of ``Setup.compensators`` and stage.
-    """
-
-    name: str = "paper"
-    steps: int = len(paper_runs())
-    steps_per_stage: int = len(paper_runs())
-    steps_per_compensator: int = len(paper_runs(("dob",))) - len(paper_runs())
-
-    def run(self, setup: Setup) -> Reproduction:
-        """Run :func:`run_paper` with the shared setup.
-
-        Parameters
-        ----------
-        setup : Setup
-            Stage, plant, tunings, crossover, seed, workers, progress.
-
-        Returns
-        -------
-        Reproduction
-            The study.
-        """
-        step = setup.progress
-        return run_paper(
-            setup.stage,
-            plant=setup.plant,
-            config=setup.config,
-            adaptive=setup.adaptive,
-            bandwidth_hz=setup.bandwidth_hz,
-            seed=setup.seed,
-            workers=setup.workers,
-            executor=setup.executor,
-            progress=None if step is None else (lambda o: step(o.spec.name)),
-            pid_options=dict(setup.pid_options),
-            label=setup.label,
-            others=setup.others,
-            compensators=setup.compensators,
-            designs=dict(setup.designs),
-        )
