@@ -356,11 +356,12 @@ def run_with(
     ref = reference(spec, stage)
     start = metric_start(spec)
     result = simulate(plant, ref, pid, compensator, seed=seed, metric_start=start)
+    errors = result.tracking_errors(start)
     return RunOutcome(
         spec=spec,
-        nrmse_percent=result.nrmse(start),
-        rms_error_nm=result.rms_error(start) * 1e9,
-        peak_error_nm=result.peak_error(start) * 1e9,
+        nrmse_percent=errors.nrmse_percent,
+        rms_error_nm=errors.rms * 1e9,
+        peak_error_nm=errors.peak * 1e9,
         stable=result.stable,
         reason=result.reason,
         limit_cycle=result.limit_cycle,
