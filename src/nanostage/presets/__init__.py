@@ -15,10 +15,14 @@ the stage and PID fitted to the founding paper's PID-only results
 from __future__ import annotations
 
 from importlib import resources
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..io.tomlfile import read_toml
-from ..stage import Stage
+
+# Stage (and with it the friction kernels, numba) loads in load(): the command line lists
+# names() when it builds its parsers
+if TYPE_CHECKING:  # pragma: no cover
+    from ..stage import Stage
 
 #: the PID design of the default preset (the study's, docs/calibration.md)
 DEFAULT_PID: dict[str, float] = {
@@ -73,6 +77,8 @@ def load(name: str) -> tuple[Stage, dict[str, float]]:
     >>> PID.for_stage(stage, **pid).kp > 0
     True
     """
+    from ..stage import Stage
+
     known = names()
     if name not in known:
         raise ValueError(f"preset must be one of {', '.join(known)}, got {name!r}")

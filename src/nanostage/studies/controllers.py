@@ -10,13 +10,33 @@ from __future__ import annotations
 
 import enum
 from collections.abc import Mapping
+from typing import TYPE_CHECKING
 
-from ..compensators import Compensator, KalmanFrictionObserver, ObserverConfig, registered
-from ..control import PID
-from ..stage import Stage
+# the compensators and the PID load at call time: the parsers of the command line read
+# DEFAULT_BANDWIDTH_HZ and COMPENSATOR_KINDS from here without importing numba and SciPy
+if TYPE_CHECKING:  # pragma: no cover
+    from ..compensators import Compensator, ObserverConfig
+    from ..control import PID
+    from ..stage import Stage
 
 #: PID crossover used for every run (Hz): see docs/calibration.md
 DEFAULT_BANDWIDTH_HZ = 80.0
+
+#: :func:`compensator_kinds` as the command line lists its choices before anything is
+#: imported: ``"none"`` and the kinds :mod:`nanostage.compensators` registers, in order
+#: (``tests/test_cli_latency.py`` holds the two equal; a new compensator adds its kind here)
+COMPENSATOR_KINDS: tuple[str, ...] = (
+    "none",
+    "kalman",
+    "kalman-adaptive",
+    "kalman-reference",
+    "kalman-mehra",
+    "kalman-sage-husa",
+    "dob",
+    "eso",
+    "feedforward",
+    "feedforward+kalman",
+)
 
 
 class Controller(enum.StrEnum):
@@ -70,6 +90,9 @@ def build_controller(
     compensator : Compensator or None
         None for :attr:`Controller.PID` and ``"none"``.
     """
+    from ..compensators import KalmanFrictionObserver
+    from ..control import PID
+
     pid = PID.for_stage(nominal, bandwidth_hz, **dict(pid_options or {}))
     if str(controller) not in {c.value for c in Controller}:
         # a registry kind ("dob", "eso", "feedforward", ...): its own design on nominal
@@ -103,8 +126,11 @@ def compensator_kinds() -> tuple[str, ...]:
     Returns
     -------
     tuple of str
-        The choices of ``--observer`` / ``--compensator`` and of ``nanostage compare``.
+        The choices of ``--observer`` / ``--compensator`` and of ``nanostage compare``
+        (:data:`COMPENSATOR_KINDS` lists them without importing the compensators).
     """
+    from ..compensators import registered
+
     return ("none", *registered())
 
 
@@ -136,6 +162,8 @@ def build_compensator(
     Compensator or None
         The compensator.
     """
+    from ..compensators import registered
+
     kinds = compensator_kinds()
     if kind not in kinds:
         raise ValueError(f"compensator must be one of {', '.join(kinds)}, got {kind!r}")
