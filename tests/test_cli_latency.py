@@ -4,8 +4,10 @@ the times are measured by ``benchmarks/bench_commands.py`` against a same-run ba
 - ``import nanostage`` loads no heavy library (PEP 562 lazy names, ``nanostage/__init__``);
 - ``nanostage CMD`` registers only CMD's parser (``nanostage.cli.build_parser``), and the
   name-to-module table it uses is the one the modules register;
-- ``nanostage simulate``'s parser imports neither the studies and their report nor SciPy's
-  signal package nor python-control.
+- ``nanostage simulate``'s parser imports neither the studies and their report nor SciPy
+  nor python-control nor numba (its run forks the figure process, ``cli._figures``,
+  before SciPy loads); the compensator kinds it lists without importing them are the
+  registry's.
 """
 
 from __future__ import annotations
@@ -88,8 +90,22 @@ def test_simulate_parser_leaves_studies_and_signal_processing_out():
         "nanostage.studies.suite",
         "nanostage.report",
         "nanostage.analysis",
-        "scipy.signal",
+        "nanostage.compensators",
+        "scipy",
         "control",
         "matplotlib",
+        "numba",
     ):
         assert not _loaded(loaded, unneeded), unneeded
+
+
+def test_the_kinds_the_parsers_list_are_the_registry_s():
+    # COMPENSATOR_KINDS is read without importing the compensators; compensator_kinds()
+    # asks the registry (in a fresh interpreter: tests here register kinds of their own)
+    probe = (
+        "from nanostage.studies.controllers import COMPENSATOR_KINDS, compensator_kinds\n"
+        "print(COMPENSATOR_KINDS == compensator_kinds(), compensator_kinds())"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("True "), out.stdout

@@ -115,7 +115,31 @@ def _reference(args: argparse.Namespace, rate: float):
     return ref, (grid_count(duration, rate) - 1) / rate, 0.0, meta, label
 
 
+def _tracking_figure(envelope, metric_start: float, nrmse_percent, head: str):
+    """The tracking plot of the run, its name above the NRMSE title (drawn by the figure
+    process: the arguments are the streamed run's envelope and figures, picklable)."""
+    from ..sim.plot import draw_tracking
+
+    fig = draw_tracking(envelope, "", metric_start=metric_start, nrmse_percent=nrmse_percent)
+    ax = fig.axes[0]
+    ax.set_title(f"{head}\n{ax.get_title()}".strip(), fontsize=10)
+    return fig
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
+    # numba is imported before the fork (with nanostage.sim, which the figure's module
+    # belongs to): imported again by the figure process too, it cost a core 0.4 s
+    import nanostage.sim.plot  # noqa: F401
+
+    from ._figures import figure_process
+
+    # the figure process imports matplotlib while this one imports SciPy, designs the
+    # controller, loads the cached kernels (numba's set-up) and runs the loop
+    with figure_process() as figures:
+        return _simulate(args, figures)
+
+
+def _simulate(args: argparse.Namespace, figures) -> int:
     from .._version import __version__
     from ..control import PID
     from ..io import atomic_write_text, staged_directory
@@ -137,6 +161,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
         observer = load_compensator(args.observer, args.observer_config, stage)
     trace_name = None if args.no_trace else f"trace.{args.trace_format}"
+    # the plot's own title is the NRMSE over the metric window: the run's name above it
+    head = f"{label}, PID" + ("" if observer is None else f" + observer ({args.observer})")
+    drawing = []
+
+    def draw(run) -> None:
+        # the loop has ended: the figure is drawn while the trace's last rows are written
+        v = run.verdicts
+        drawing.append(
+            figures.render(_tracking_figure, run.envelope, v.start, v.nrmse_percent, head)
+        )
+
     with staged_directory(args.out) as out:
         run = simulate_to(
             None if trace_name is None else out / trace_name,
@@ -148,6 +183,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
             duration=end,
             trace_rate=args.trace_rate,
             metric_start=start,
+            on_end=draw,
         )
         summary: dict[str, Any] = {
             **run.summary(),
@@ -173,12 +209,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         summary["trace"] = trace_name
         summary["trace_rate_hz"] = None if trace_name is None else run.trace_rate
         atomic_write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
-        fig = run.plot()
-        # the plot's own title is the NRMSE over the metric window: the run's name above it
-        head = f"{label}, PID" + ("" if observer is None else f" + observer ({args.observer})")
-        fig.axes[0].set_title(f"{head}\n{fig.axes[0].get_title()}".strip(), fontsize=10)
-        fig.savefig(out / "tracking.png", dpi=110)
-        fig.clear()  # a pyplot-free figure: nothing to close
+        figures.write(drawing[0], out / "tracking.png", f"{args.out}/tracking.png")
     nrmse = summary["nrmse_percent"]
     nrmse_text = "n/a" if nrmse is None else f"{nrmse:.3g} %"
     cycle = "no"
@@ -204,7 +235,9 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    from ..studies import DEFAULT_BANDWIDTH_HZ
+    # light: neither the compensators nor numba load to build the parser (a run forks its
+    # figure process before they do)
+    from ..studies.controllers import COMPENSATOR_KINDS, DEFAULT_BANDWIDTH_HZ
 
     sim = add_command(
         sub,
@@ -283,13 +316,11 @@ def add_parser(sub) -> None:
         help="rest before, between and after the legs of the linear move (s)",
     )
     sim.add_argument("--no-return", action="store_true", help="linear move without return")
-    from ..studies.controllers import compensator_kinds
-
     sim.add_argument(
         "--compensator",
         "--observer",
         dest="observer",
-        choices=compensator_kinds(),
+        choices=COMPENSATOR_KINDS,
         default="kalman",
         help="friction compensator fed forward beside the PID, designed on the nominal "
         "stage; every kind but the feedforwards takes --observer-config; --observer is the same "

@@ -281,6 +281,7 @@ def simulate_to(
     trace_rate: float | None = None,
     metric_start: float = 0.0,
     chunk_samples: int = CHUNK_SAMPLES,
+    on_end: Callable[[StreamedRun], None] | None = None,
 ) -> StreamedRun:
     """Run :func:`~nanostage.simulate` in chunks, streaming the trace; memory stays flat.
 
@@ -311,6 +312,12 @@ def simulate_to(
         Start of the window of the metrics and verdicts (s), >= 0.
     chunk_samples : int
         Control periods per chunk, 1 to 2**24.
+    on_end : callable, optional
+        Called with the result as soon as the loop has ended, before the trace's last
+        chunk is written and its file renamed into place (``result.trace`` names it):
+        the caller can draw from the envelope while the trace is written (``nanostage
+        simulate`` hands it to its figure process). An exception from it discards the
+        trace.
 
     Returns
     -------
@@ -356,7 +363,7 @@ def simulate_to(
         file_trace = _FileTrace(Path(os.fspath(trace)))
         sink = file_trace
     try:
-        result = _stream(
+        result, last = _stream(
             sink,
             plant,
             reference,
@@ -368,19 +375,24 @@ def simulate_to(
             metric_start,
             chunk_samples,
         )
+        run = StreamedRun(
+            **result,
+            control_rate=cr,
+            trace=None if file_trace is None else str(file_trace.path),
+            trace_rate=None if trace is None else cr / every,
+            trace_every=every,
+        )
+        if on_end is not None:
+            on_end(run)
+        if sink is not None and last is not None:
+            sink(last)
     except BaseException:
         if file_trace is not None:
             file_trace.close(keep=False)
         raise
     if file_trace is not None:
         file_trace.close(keep=True)
-    return StreamedRun(
-        **result,
-        control_rate=cr,
-        trace=None if file_trace is None else str(file_trace.path),
-        trace_rate=None if trace is None else cr / every,
-        trace_every=every,
-    )
+    return run
 
 
 def _stream(sink, plant, reference, controller, compensator, seed, n, every, start, chunk):
@@ -399,6 +411,8 @@ def _stream(sink, plant, reference, controller, compensator, seed, n, every, sta
     run = prepare(plant, reference, controller, compensator, seed, n, ref0, hi - lo)
     stats = RunStats(start, n, run.period, run.threshold)
     rows = 0
+    # the trace rows of the last chunk, written by the caller after the run's result
+    last = None
     for k0 in range(0, n, chunk):
         ref = reference_chunk(reference, cr, k0, min(n, k0 + chunk))
         trace = run.step(ref)
@@ -407,7 +421,10 @@ def _stream(sink, plant, reference, controller, compensator, seed, n, every, sta
             first = (-k0) % every
             picked = {name: s[first::every] for name, s in signals.items()}
             rows += picked["t"].size
-            sink(picked)
+            if run.finished or k0 + chunk >= n:
+                last = picked
+            else:
+                sink(picked)
         stats.add(k0, signals["reference"], signals["measured_position"])
         envelope.add(k0, signals)
         if run.finished:
@@ -422,4 +439,4 @@ def _stream(sink, plant, reference, controller, compensator, seed, n, every, sta
         "verdicts": stats.result(),
         "metadata": run.metadata(),
         "envelope": envelope.arrays(),
-    }
+    }, last
