@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -89,17 +90,21 @@ def commands(data: Path) -> list[tuple[str, float | None, list[str] | None]]:
     ]
 
 
-def run_once(argv: list[str], workdir: Path, index: list[int]) -> float:
-    """Wall time of one process (s); each run writes into a new folder."""
+def run_once(argv: list[str], workdir: Path, index: list[int]) -> tuple[float, float]:
+    """Wall time and CPU time (user + sys, the process and the worker processes it
+    waited for) of one process (s); each run writes into a new folder."""
     index[0] += 1
     out = str(workdir / f"out{index[0]}")
     argv = [out if a == "{out}" else a for a in argv]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run(argv, capture_output=True, text=True, cwd=ROOT)
     elapsed = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(argv)} failed ({done.returncode}):\n{done.stderr}")
-    return elapsed
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return elapsed, cpu
 
 
 def main() -> None:
@@ -136,33 +141,39 @@ def main() -> None:
                 _use(py)
                 argvs[py] = commands(args.data)[index][2]
             if argvs[pythons[0]] is None:
-                rows.append((name, target, None))
+                rows.append((name, target, None, None))
                 continue
             for py in pythons:
                 run_once(argvs[py], work, counter)  # warm-up: numba cache, file cache
             times: dict[str, list[float]] = {py: [] for py in pythons}
+            cpus: dict[str, list[float]] = {py: [] for py in pythons}
             for _ in range(args.runs):
                 for py in pythons:
-                    times[py].append(run_once(argvs[py], work, counter))
-            rows.append((name, target, times))
+                    wall, cpu = run_once(argvs[py], work, counter)
+                    times[py].append(wall)
+                    cpus[py].append(cpu)
+            rows.append((name, target, times, cpus))
     numpy_s = {py: min(rows[1][2][py]) for py in pythons}
-    print(f"warm wall time per process, best (worst) of {args.runs} after one warm-up")
+    print(
+        f"warm wall time per process, best (worst) of {args.runs} after one warm-up; cpu: "
+        "the least user + sys time of a run (the process and its workers)"
+    )
     for py in pythons:
         print(f"  {'this' if py == sys.executable else 'other'}: {py}")
-    head = f"{'command':<28} {'best s':>7} {'worst s':>7} {'x numpy':>8}"
+    head = f"{'command':<28} {'best s':>7} {'worst s':>7} {'cpu s':>6} {'x numpy':>8}"
     if args.compare:
-        head += f" {'other s':>8} {'other/this':>10}"
+        head += f" {'other s':>8} {'cpu s':>6} {'other/this':>10}"
     print(head + f" {'target':>7}")
     this = pythons[0]
-    for name, target, times in rows:
+    for name, target, times, *cpus in rows:
         if times is None:
             print(f"{name:<28} skipped: no {_emps(args.data)}")
             continue
-        best, worst = min(times[this]), max(times[this])
-        line = f"{name:<28} {best:7.2f} {worst:7.2f} {best / numpy_s[this]:8.1f}"
+        best, worst, cpu = min(times[this]), max(times[this]), min(cpus[0][this])
+        line = f"{name:<28} {best:7.2f} {worst:7.2f} {cpu:6.2f} {best / numpy_s[this]:8.1f}"
         if args.compare:
             other = min(times[args.compare])
-            line += f" {other:8.2f} {other / best:10.2f}"
+            line += f" {other:8.2f} {min(cpus[0][args.compare]):6.2f} {other / best:10.2f}"
         if target is not None:
             line += f" <= {target:g} s: {'met' if best <= target else 'NOT met'}"
         print(line)

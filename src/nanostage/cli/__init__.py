@@ -227,7 +227,12 @@ def _settle(program: bool) -> None:
 
 
 def run() -> int:
-    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``.
+    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``, then the process ends.
+
+    Once the output is flushed the process ends at once (``os._exit``) with the exit
+    status, without the interpreter's teardown; it returns only where that teardown is
+    wanted: under a profiler or tracer (``python -m cProfile``, coverage), or when a
+    standard stream cannot be flushed (the interpreter then reports it).
 
     Returns
     -------
@@ -240,12 +245,18 @@ def run() -> int:
         status = EXIT_SIGINT
     except Terminated:
         status = EXIT_SIGTERM
-    if status in (EXIT_SIGINT, EXIT_SIGTERM):
-        # the run is cleaned up and reported: leave now, before the interpreter's own
-        # shutdown (which restores default signal handling) can meet a late signal
-        import os
+    import os
 
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        return status  # a profiler or coverage writes its data in the teardown
+    try:
         sys.stdout.flush()
         sys.stderr.flush()
-        os._exit(status)
-    return status
+    except (OSError, ValueError):  # a closed or broken stream: the interpreter reports it
+        return status
+    # the run is over: its folders are published, its files closed, its worker processes
+    # joined. Leave now: after a signal, before the interpreter's own shutdown (which
+    # restores default signal handling) can meet a late one; after a run, because that
+    # shutdown (tearing down numba's, SciPy's and matplotlib's modules) took 0.17 s of a
+    # warm 4 s `simulate` and nothing in it is the run's
+    os._exit(status)
