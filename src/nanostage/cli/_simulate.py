@@ -235,8 +235,7 @@ def add_parser(sub) -> None:
     sub : argparse._SubParsersAction
         The subcommand registry of the main parser.
     """
-    # light: neither the compensators nor numba load to build the parser (a run forks its
-    # figure process before they do)
+    # light: neither the compensators nor numba nor SciPy load to build the parser
     from ..studies.controllers import COMPENSATOR_KINDS, DEFAULT_BANDWIDTH_HZ
 
     sim = add_command(
