@@ -5,7 +5,7 @@ What must hold (issue 13: the figure drawn beside the compute, nothing else chan
 the PNG is byte for byte the one matplotlib renders in this process; a worker that fails
 or dies ends the command in one line, exit 2, nothing written, no process left behind;
 the trace is the same bytes with the hook as without it, and a failing hook leaves no
-trace file; the program ends with its exit status without the interpreter's teardown,
+trace file; the envelope's extremes are the ones its former loop picked; the program ends with its exit status without the interpreter's teardown,
 except under a profiler.
 """
 
@@ -180,3 +180,30 @@ def test_the_program_returns_under_a_profiler(monkeypatch, capsys):
         sys.setprofile(None)
     assert status == 2
     assert "invalid choice: 'xx'" in capsys.readouterr().err
+
+
+def _extremes_loop(v, size):
+    # the obvious twin (the loop the streamed envelope ran before): per run, the indices
+    # of numpy's argmin and argmax, ascending, once each
+    keep = []
+    for lo in range(0, v.size, size):
+        seg = v[lo : lo + size]
+        keep += sorted({lo + int(seg.argmin()), lo + int(seg.argmax())})
+    return np.asarray(keep, dtype=np.int64)
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 13, 50])
+def test_the_envelope_s_extremes_are_its_loop_s(size):
+    from nanostage.sim.stream import _bucket_extremes
+
+    rng = np.random.default_rng(size)
+    for m in (1, 2, 5, 13, 26, 1001):
+        for kind in ("plain", "ties", "nan"):
+            v = rng.standard_normal(m)
+            if kind == "ties":
+                v = np.round(v)  # equal values: the first one is numpy's argmin/argmax
+            elif kind == "nan":
+                v[rng.integers(0, m, 2)] = np.nan
+            got = _bucket_extremes(v, size)
+            assert got.dtype == np.int64
+            assert np.array_equal(got, _extremes_loop(v, size)), (m, kind)

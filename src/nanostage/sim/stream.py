@@ -118,6 +118,41 @@ def _umask() -> int:
     return mask
 
 
+def _bucket_extremes(v: np.ndarray, size: int) -> np.ndarray:
+    """Per run of ``size`` samples of ``v`` (the last may be shorter), the indices of its
+    minimum and maximum (numpy's ``argmin``, ``argmax``: the first of equal values),
+    ascending, once when they coincide; runs in order.
+
+    Parameters
+    ----------
+    v : numpy.ndarray
+        The samples, one-dimensional.
+    size : int
+        Samples per run, >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        The indices (int64), ascending.
+    """
+    full = v.size // size
+    rest = v.size - full * size
+    parts = []
+    for start, body in (
+        (0, v[: full * size].reshape(full, size)),
+        (full * size, v[full * size :].reshape(1 if rest else 0, rest)),
+    ):
+        if body.size == 0:
+            continue
+        lo, hi = body.argmin(axis=1), body.argmax(axis=1)
+        base = start + np.arange(body.shape[0]) * body.shape[1]
+        pairs = np.column_stack((base + np.minimum(lo, hi), base + np.maximum(lo, hi)))
+        # the second of a pair is left out where the minimum is the maximum
+        keep = np.column_stack((np.ones(lo.size, dtype=bool), lo != hi))
+        parts.append(pairs[keep])
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+
 class _Envelope:
     """Per bucket of ``size`` periods, the minimum and maximum of each plotted signal."""
 
@@ -128,15 +163,9 @@ class _Envelope:
 
     def add(self, k0: int, chunk: dict[str, np.ndarray]) -> None:
         # chunks hold whole buckets (their length is a multiple of size), but the last
-        m = chunk["t"].size
-        starts = np.arange(0, m, self.size)
         for name in ENVELOPE_SIGNALS:
             v = chunk[name]
-            keep = []
-            for lo in starts:
-                seg = v[lo : lo + self.size]
-                keep += sorted({lo + int(seg.argmin()), lo + int(seg.argmax())})
-            idx = np.asarray(keep)
+            idx = _bucket_extremes(v, self.size)
             self.parts[name].append(np.column_stack(((k0 + idx) * self.period, v[idx])))
 
     def arrays(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
