@@ -5,8 +5,8 @@ What must hold (issue 13: the figure drawn beside the compute, nothing else chan
 the PNG is byte for byte the one matplotlib renders in this process; a worker that fails
 or dies ends the command in one line, exit 2, nothing written, no process left behind;
 the trace is the same bytes with the hook as without it, and a failing hook leaves no
-trace file; the envelope's extremes are the ones its former loop picked; the program ends with its exit status without the interpreter's teardown,
-except under a profiler.
+trace file; the envelope's extremes are the ones its former loop picked; the program
+ends with its exit status without the interpreter's teardown, except under a profiler.
 """
 
 from __future__ import annotations
