@@ -72,8 +72,21 @@ class FigureProcess:
         self._pool = pool
 
     def render(self, func: Callable[..., Any], *args: Any, **kwargs: Any) -> Future:
-        """Start rendering ``func(*args, **kwargs)``'s figure; its PNG bytes come with
-        :meth:`write`."""
+        """Start rendering ``func(*args, **kwargs)``'s figure.
+
+        Parameters
+        ----------
+        func : callable
+            A module-level function returning a :class:`matplotlib.figure.Figure`
+            (pickled by name for the figure process).
+        *args, **kwargs
+            Its arguments, picklable.
+
+        Returns
+        -------
+        concurrent.futures.Future
+            The PNG's bytes, for :meth:`write`.
+        """
         job = (func, args, kwargs)
         if self._pool is not None:
             return self._pool.submit(render_png, job)
