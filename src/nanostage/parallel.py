@@ -130,6 +130,31 @@ def process_pool(workers: int | None = None) -> Iterator[Executor | None]:
     if n <= 1 or not can_fork():
         yield None
         return
+    with forked_pool(n) as pool:
+        yield pool
+
+
+@contextmanager
+def forked_pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """A pool of exactly ``workers`` forked processes, one included.
+
+    The processes fork at the first ``submit`` and keep what they import between jobs:
+    a single worker given a job that imports a library now and the work that needs it
+    later runs that work while this process computes something else (``nanostage
+    simulate`` draws its figure so). Ctrl-C belongs to this process; a worker ends with
+    SIGTERM and with this process's death. :func:`process_pool` is this for two or more.
+
+    Parameters
+    ----------
+    workers : int
+        Processes, 1 to 64; ``fork`` must be available (:func:`can_fork`).
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor
+        The pool: shut down on exit, its workers ended at once on an exception.
+    """
+    n = check.integer("workers", workers, 1, 64)
     ctx = multiprocessing.get_context("fork")
     pool = ProcessPoolExecutor(
         max_workers=n, mp_context=ctx, initializer=_worker_signals, initargs=(os.getpid(),)

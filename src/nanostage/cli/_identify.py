@@ -72,15 +72,106 @@ def _check_decimate(args: argparse.Namespace, log) -> None:
         )
 
 
-def _draw(job: tuple[Callable[..., Any], tuple, Path]) -> Path:
-    """Draw one figure and write it as PNG (a worker of :func:`_cmd_identify`)."""
-    from ..report.plotting import save_png
+def _load_matplotlib() -> None:
+    """The figure worker's first job, run while the log is read and fitted: import
+    matplotlib's Agg figure and the figure code, and render one title (loads the font),
+    so that the first figure pays none of it."""
+    from ..identify import figures  # noqa: F401
+    from ..report.plotting import new_figure
 
-    func, fargs, path = job
-    return save_png(func(*fargs), path)
+    fig, axes = new_figure((6.5, 4.5), 1, 1)
+    axes[0, 0].set_title("warm-up")
+    fig.canvas.draw()
+
+
+def _draw(job: tuple[Callable[..., Any], tuple]) -> bytes:
+    """The PNG of one figure ``func(*fargs)``, as ``save_png`` renders it."""
+    import io
+
+    from ..report.plotting import DPI
+
+    func, fargs = job
+    buf = io.BytesIO()
+    # the figure dies with the job: no clear() (save_png's, 15 % of the largest figure)
+    func(*fargs).savefig(buf, format="png", dpi=DPI)
+    return buf.getvalue()
+
+
+def _draw_batch(jobs: list[tuple[Callable[..., Any], tuple]]) -> list[bytes]:
+    """In the figure worker: one figure drawn here, several by processes forked from here
+    (matplotlib already imported), one per CPU."""
+    from ..parallel import parallel_map
+
+    return [_draw(jobs[0])] if len(jobs) == 1 else parallel_map(_draw, jobs)
+
+
+class _Figures:
+    """The run's figures, each drawn as soon as its data exist.
+
+    One worker is forked when the command starts; it imports matplotlib while the log is
+    read and fitted (:func:`_load_matplotlib`), then draws each figure handed to it
+    while the later fits run. The figures of the last results are handed over together at
+    the end and drawn in parallel by processes the worker forks (they inherit its
+    matplotlib: one import in all). The worker gets only a figure's data and sends back
+    the PNG's bytes; :meth:`write` writes them into the staged folder, so nothing is
+    written outside it. Without ``fork`` the figures are drawn here, in :meth:`write`.
+    """
+
+    def __init__(self, pool) -> None:
+        self.pool = pool
+        self.files: dict[str, str] = {}  # caption -> file name
+        self.pending: list[tuple[list[str], Any]] = []  # (file names, future or jobs)
+        if pool is not None:
+            from .._signals import deferred
+
+            with deferred():  # the worker forks in submit: no signal may land in the fork
+                self.pending.append(([], pool.submit(_load_matplotlib)))
+
+    def add(self, *figures: tuple[str, str, Callable[..., Any], tuple]) -> None:
+        """Start drawing ``(caption, file name, function, arguments)`` figures (together
+        in parallel when several are given)."""
+        jobs = [(func, fargs) for _, _, func, fargs in figures]
+        for caption, fname, _, _ in figures:
+            self.files[caption] = fname
+        names = [fname for _, fname, _, _ in figures]
+        self.pending.append(
+            (names, jobs if self.pool is None else self.pool.submit(_draw_batch, jobs))
+        )
+
+    def write(self, out: Path, order: tuple[str, ...]) -> dict[str, Path]:
+        """Write every figure into ``out``; caption -> path, captions in ``order``."""
+        from ..io import atomic_write_bytes
+
+        for names, job in self.pending:
+            pngs = [_draw(j) for j in job] if self.pool is None else job.result()
+            for fname, png in zip(names, pngs or [], strict=False):
+                atomic_write_bytes(out / fname, png)
+        return {c: out / self.files[c] for c in order if c in self.files}
+
+
+#: the report's order of the figures, whatever order they are drawn in
+CAPTIONS = (
+    "IDIM-LS: measured and modelled force",
+    "Friction vs velocity with the fitted models",
+    "Friction around reversals",
+    "Friction over time",
+    "lugre fit over time",
+    "gms fit over time",
+    "Cross-validation",
+)
 
 
 def _cmd_identify(args: argparse.Namespace) -> int:
+    from .. import parallel
+
+    if not parallel.can_fork():
+        return _identify_with(args, _Figures(None))
+    # the figure worker forks first, to import matplotlib while the log is fitted
+    with parallel.forked_pool(1) as pool:
+        return _identify_with(args, _Figures(pool))
+
+
+def _identify_with(args: argparse.Namespace, figures: _Figures) -> int:
     from .._version import __version__
     from ..identify.figures import (
         plot_dynamic_fit,
@@ -94,7 +185,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     from ..identify.plausibility import friction_against_weight
     from ..identify.report import write_identification_report
     from ..io import atomic_write_text, staged_directory
-    from ..parallel import parallel_map
 
     steps = Progress(0, "identify")
 
@@ -105,6 +195,17 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             f"{Path(args.log).name}, got {args.cutoff_hz:g}"
         )
     config = observer_config_from_args(args)
+
+    def ready(name: str, result: Any) -> None:
+        # each figure as soon as its data exist (figures.add starts drawing it)
+        if name == "idim":
+            figures.add((CAPTIONS[0], "idim.png", plot_idim, (result,)))
+        elif name == "estimate":
+            figures.add((CAPTIONS[2], "presliding.png", plot_presliding, (result,)))
+            figures.add((CAPTIONS[3], "friction_time.png", plot_friction_time, (result,)))
+        elif name == "gms":
+            figures.add((CAPTIONS[5], "fit_gms.png", plot_dynamic_fit, (result,)))
+
     with about(Path(args.log).name):
         _check_decimate(args, log)
         ident = identify(
@@ -116,50 +217,29 @@ def _cmd_identify(args: argparse.Namespace) -> int:
             observer_config=config,
             validation_log=validation,
             progress=steps.note,
+            ready=ready,
         )
         stage = ident.stage(args.model)
     steps.note("figures and report")
     est = ident.estimate
-    # caption -> (file, drawing function, its arguments); drawn in the staged folder
-    figures: dict[str, tuple[str, Callable[..., Any], tuple]] = {
-        "IDIM-LS: measured and modelled force": ("idim.png", plot_idim, (ident.idim,)),
-        "Friction vs velocity with the fitted models": (
-            "stribeck.png",
-            plot_stribeck,
-            (est, ident.fits),
-        ),
-        "Friction around reversals": ("presliding.png", plot_presliding, (est,)),
-        "Friction over time": ("friction_time.png", plot_friction_time, (est,)),
-    }
-    for name in ("lugre", "gms"):
-        if name in ident.fits:
-            figures[f"{name} fit over time"] = (
-                f"fit_{name}.png",
-                plot_dynamic_fit,
-                (ident.fits[name],),
-            )
+    # the last results' figures together, the largest first: drawn in parallel
+    last = []
     if ident.validations:
-        figures["Cross-validation"] = ("validation.png", plot_validation, (ident.validations,))
+        last.append((CAPTIONS[6], "validation.png", plot_validation, (ident.validations,)))
+    last.append((CAPTIONS[1], "stribeck.png", plot_stribeck, (est, ident.fits)))
+    if "lugre" in ident.fits:
+        last.append((CAPTIONS[4], "fit_lugre.png", plot_dynamic_fit, (ident.fits["lugre"],)))
+    figures.add(*last)
     warnings = [command_signal_warning(args, log), friction_against_weight(ident.idim)]
     with staged_directory(args.out) as out:
         atomic_write_text(out / "identification.json", ident.to_json())
         stage.to_toml(out / "stage.toml")
         est.config.to_toml(out / "observer.toml")
-        # the figures are independent: drawn by forked workers, one per CPU (rendering is
-        # most of their cost; each worker gets only its figure's data). matplotlib is
-        # imported here first, once, for the workers to inherit: imported by each, on a
-        # busy machine, it cost more than the parallel drawing saved.
-        import matplotlib.backends.backend_agg
-        import matplotlib.figure  # noqa: F401
-
-        parallel_map(
-            _draw,
-            [(func, fargs, out / fname) for fname, func, fargs in figures.values()],
-        )
+        drawn = figures.write(out, CAPTIONS)
         write_identification_report(
             out / "report.html",
             ident,
-            {caption: out / fname for caption, (fname, _, _) in figures.items()},
+            drawn,
             args.model,
             [w for w in warnings if w],
             meta=f"nanostage {__version__}",
@@ -179,10 +259,10 @@ def _cmd_identify(args: argparse.Namespace) -> int:
                 f"; validation RMS error {val.rms_error:.4g} N ({100 * val.relative_error:.2f} %)"
             )
         print(line)
-    names = ", ".join(fname for fname, _, _ in figures.values())
+    names = ", ".join(path.name for path in drawn.values())
     print(
         f"wrote {args.out}/: identification.json, stage.toml ({args.model} model), "
-        f"observer.toml, report.html and {len(figures)} figures ({names})"
+        f"observer.toml, report.html and {len(drawn)} figures ({names})"
     )
     print(f"report: {file_link(Path(args.out) / 'report.html')}")
     return 0

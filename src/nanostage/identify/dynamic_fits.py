@@ -8,6 +8,14 @@ Stribeck fit (:func:`~nanostage.identify.stribeck_fit.fit_stribeck`); GMS has 4 
 the parabolic virgin curve and no frictional lag (``attraction = inf``). The bounded least
 squares and its uncertainty are those of :mod:`nanostage.identify._least_squares`.
 
+Most of a fit's simulations are its finite-difference Jacobians, one simulation per
+parameter. :class:`_Responses` remembers the latest simulations: a trial point whose
+model equals one simulated (only the offset moved) reuses its force, and a LuGre model
+that differs from a simulated one only in ``sigma1`` or ``sigma2`` (which change the
+force but not the bristle state) gets its force from that run's state terms
+(:func:`nanostage.identify._kernels.lugre_states`): the same bits as a new simulation,
+three of a LuGre Jacobian's eight simulations and one of GMS's seven saved.
+
 References
 ----------
 .. [1] C. Canudas de Wit, H. Olsson, K. J. Astrom, P. Lischinsky, IEEE TAC 40(3), 1995.
@@ -23,6 +31,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..friction import GMS, FrictionModel, LuGre, response
+from ..friction._kernels.lugre import SIGMA0, SIGMA1, SIGMA2
+from . import _kernels
 from ._least_squares import FitProblem, solve
 from .fit_result import FitResult
 from .stribeck_fit import slowest_resolved_speed
@@ -31,6 +41,57 @@ if TYPE_CHECKING:  # pragma: no cover
     from .estimate import FrictionEstimate
 
 GMS_ELEMENTS = 4
+
+
+class _Responses:
+    """Friction responses to one velocity history, the latest simulations remembered.
+
+    ``self(model)`` is ``response(model, velocity, dt)``, bit for bit. A model packed
+    like one of the last :attr:`KEPT` simulated reuses that force; a LuGre model equal
+    to a simulated one but for ``sigma1`` and ``sigma2`` reuses its ``z`` and ``dz/dt``
+    (``F = sigma0 z + sigma1 dz/dt + sigma2 v``, the step's own expression and order).
+
+    Parameters
+    ----------
+    velocity : numpy.ndarray
+        Contiguous velocity history (m/s).
+    dt : float
+        Step length (s).
+    """
+
+    #: simulations remembered: a Jacobian's own (one per parameter) and its base point
+    KEPT = 16
+
+    def __init__(self, velocity: np.ndarray, dt: float) -> None:
+        self.v = velocity
+        self.dt = dt
+        self.kept: dict[bytes, tuple[np.ndarray, ...]] = {}
+        self.simulations = 0
+
+    def _remember(self, key: bytes, value: tuple[np.ndarray, ...]) -> None:
+        self.kept[key] = value
+        if len(self.kept) > self.KEPT:
+            del self.kept[next(iter(self.kept))]  # the oldest
+
+    def __call__(self, model: FrictionModel) -> np.ndarray:
+        p = model.pack()
+        if isinstance(model, LuGre):
+            # the state depends on everything but sigma1 and sigma2
+            q = p.copy()
+            q[SIGMA1] = q[SIGMA2] = 0.0
+            key = q.tobytes()
+            if key not in self.kept:
+                z, zdot = np.empty_like(self.v), np.empty_like(self.v)
+                _kernels.lugre_states(p, self.v, self.dt, z, zdot)
+                self.simulations += 1
+                self._remember(key, (z, zdot))
+            z, zdot = self.kept[key]
+            return p[SIGMA0] * z + p[SIGMA1] * zdot + p[SIGMA2] * self.v
+        key = bytes([model.code]) + p.tobytes()
+        if key not in self.kept:
+            self.simulations += 1
+            self._remember(key, (response(model, self.v, self.dt),))
+        return self.kept[key][0]
 
 
 def _dynamic(
@@ -47,14 +108,14 @@ def _dynamic(
 ) -> FitResult:
     v = np.ascontiguousarray(est.velocity_smoothed)
     data = est.friction_smoothed
-    dt = est.log.period
+    responses = _Responses(v, est.log.period)
 
     def predict(th):
         try:
             model = build(th)
         except ValueError:  # a trial point outside a model's own validity: penalise
             return np.full(data.size, 1e6 * float(np.abs(data).max() + 1.0))
-        return response(model, v, dt) + th[-1]
+        return responses(model) + th[-1]
 
     prob = FitProblem(
         names, np.asarray(p0, float), np.asarray(lower), np.asarray(upper), to_si, predict

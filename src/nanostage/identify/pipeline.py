@@ -206,6 +206,7 @@ def identify(
     observer_config: ObserverConfig | None = None,
     validation_log: Log | None = None,
     progress: Callable[[str], None] | None = None,
+    ready: Callable[[str, Any], None] | None = None,
 ) -> Identification:
     """Identify mass and friction from a log; optionally cross-validate on a second log.
 
@@ -238,6 +239,12 @@ def identify(
     progress : callable, optional
         Called with a short text (``"IDIM-LS"``, ``"observer and RTS smoother"``, ...)
         as each step starts.
+    ready : callable, optional
+        Called as ``ready(name, result)`` as soon as each part exists: ``"idim"``
+        (:class:`IDIMResult`), ``"estimate"`` (:class:`FrictionEstimate`), then each fit
+        under its model name (:class:`FitResult`), so that a caller can start on it (the
+        CLI draws its figures) while the rest runs. GMS is fitted before LuGre, the
+        longer fit; both start from the Stribeck fit and neither depends on the other.
 
     Returns
     -------
@@ -250,6 +257,7 @@ def identify(
     if unknown:
         raise ValueError(f"models must be among {', '.join(MODELS)}, got {unknown[0]!r}")
     say = progress or (lambda text: None)
+    done = ready or (lambda name, result: None)
     say(f"IDIM-LS on {log.n_samples} samples")
     idim = idim_ls(
         log,
@@ -270,22 +278,26 @@ def identify(
             "time and force columns (a position in nm read as m makes the mass 1e9 times "
             "too small)"
         )
+    done("idim", idim)
     k = 1.0 if log.input_kind == "force" else check.positive("force_constant", force_constant)
     say("observer and RTS smoother")
     est = estimate(log, idim.mass, None if log.input_kind == "force" else k, observer_config)
-    fits: dict[str, FitResult] = {"coulomb-viscous": from_idim(idim)}
+    done("estimate", est)
+    found: dict[str, FitResult] = {"coulomb-viscous": from_idim(idim)}
+    done("coulomb-viscous", found["coulomb-viscous"])
     wanted = set(models)
     if wanted & {"stribeck", "lugre", "gms"}:
         say("Stribeck fit")
         strib = fit_stribeck(est, idim)
         if "stribeck" in wanted:
-            fits["stribeck"] = strib
-        if "lugre" in wanted:
-            say("LuGre fit")
-            fits["lugre"] = fit_lugre(est, strib)
-        if "gms" in wanted:
-            say("GMS fit")
-            fits["gms"] = fit_gms(est, strib)
+            found["stribeck"] = strib
+            done("stribeck", strib)
+        for name, fit, label in (("gms", fit_gms, "GMS"), ("lugre", fit_lugre, "LuGre")):
+            if name in wanted:
+                say(f"{label} fit")
+                found[name] = fit(est, strib)
+                done(name, found[name])
+    fits = {name: found[name] for name in MODELS if name in found}
     result = Identification(log, k, idim, est, fits)
     if validation_log is not None:
         say(f"cross-validation on {validation_log.n_samples} samples")
