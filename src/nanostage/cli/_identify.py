@@ -122,10 +122,7 @@ class _Figures:
         self.files: dict[str, str] = {}  # caption -> file name
         self.pending: list[tuple[list[str], Any]] = []  # (file names, future or jobs)
         if pool is not None:
-            from .._signals import deferred
-
-            with deferred():  # the worker forks in submit: no signal may land in the fork
-                self.pending.append(([], pool.submit(_load_matplotlib)))
+            self.pending.append(([], pool.submit(_load_matplotlib)))
 
     def add(self, *figures: tuple[str, str, Callable[..., Any], tuple]) -> None:
         """Start drawing ``(caption, file name, function, arguments)`` figures (together
@@ -163,15 +160,23 @@ CAPTIONS = (
 
 def _cmd_identify(args: argparse.Namespace) -> int:
     from .. import parallel
+    from .._signals import deferred
 
     if not parallel.can_fork():
-        return _identify_with(args, _Figures(None))
-    # the figure worker forks first, to import matplotlib while the log is fitted
+        return _identify_with(args, _logs(args), _Figures(None))
+    # one worker, forked first: it reads the log (scipy.io), then imports matplotlib
+    # while this process imports IDIM-LS's filters (scipy.signal, the longest import)
+    # and fits the log; then it draws the figures
     with parallel.forked_pool(1) as pool:
-        return _identify_with(args, _Figures(pool))
+        with deferred():  # the worker forks in submit: no signal may land in the fork
+            logs = pool.submit(_logs, args)
+        figures = _Figures(pool)
+        import scipy.signal  # noqa: F401
+
+        return _identify_with(args, logs.result(), figures)
 
 
-def _identify_with(args: argparse.Namespace, figures: _Figures) -> int:
+def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> int:
     from .._version import __version__
     from ..identify.figures import (
         plot_dynamic_fit,
@@ -188,7 +193,7 @@ def _identify_with(args: argparse.Namespace, figures: _Figures) -> int:
 
     steps = Progress(0, "identify")
 
-    log, validation, k = _logs(args)
+    log, validation, k = logs
     if args.cutoff_hz is not None and args.cutoff_hz >= 0.5 / log.period:
         raise UsageError(
             f"--cutoff-hz must be below the Nyquist frequency {0.5 / log.period:g} Hz of "
