@@ -227,12 +227,13 @@ def _settle(program: bool) -> None:
 
 
 def run() -> int:
-    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``.
+    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``, then exit.
 
     Returns
     -------
     int
-        The exit status.
+        Never returns: the process ends with :func:`main`'s exit status (``os._exit``,
+        after flushing standard output and error).
     """
     try:
         status = main(sys.argv[1:], program=True)
@@ -240,12 +241,12 @@ def run() -> int:
         status = EXIT_SIGINT
     except Terminated:
         status = EXIT_SIGTERM
-    if status in (EXIT_SIGINT, EXIT_SIGTERM):
-        # the run is cleaned up and reported: leave now, before the interpreter's own
-        # shutdown (which restores default signal handling) can meet a late signal
-        import os
+    # the run is cleaned up and reported, its files closed and its pools joined: leave
+    # now, before the interpreter's own shutdown (which restores default signal handling)
+    # can meet a late signal, and without its teardown of every module (0.2 to 0.3 s after
+    # SciPy and numba were loaded, a tenth of `nanostage identify`)
+    import os
 
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(status)
-    return status
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
