@@ -10,6 +10,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -131,3 +134,31 @@ def test_identify_hands_over_each_part_once_as_it_exists():
     assert dict(seen)["idim"] == "IDIMResult" and dict(seen)["estimate"] == "FrictionEstimate"
     # the fits keep their documented order whatever order they ran in
     assert tuple(ident.fits) == MODELS
+
+
+def test_scipy_signal_loads_without_scipy_stats_and_both_still_work():
+    # in a fresh interpreter: what `nanostage identify` does before IDIM-LS
+    code = """
+import sys
+import subprocess
+import sys
+
+import numpy as np
+from nanostage.identify import _signal
+signal = _signal.load()
+assert "scipy.stats" not in sys.modules
+sos = signal.butter(4, 0.1, output="sos")
+y = signal.sosfiltfilt(sos, np.sin(np.arange(200) / 5.0))
+import scipy.stats
+assert hasattr(scipy.stats, "norm") and sys.modules["scipy.stats"] is scipy.stats
+# the peak finder's one use of scipy.stats reaches the real function
+from scipy.signal import _peak_finding
+assert _peak_finding.scoreatpercentile([1.0, 2.0, 3.0, 4.0], 50) == 2.5
+# scipy.signal.find_peaks_cwt's own example (its docstring): one peak, at 32
+peaks = signal.find_peaks_cwt(np.sin(np.arange(0, np.pi, 0.05)), np.arange(1, 10))
+print(y.size, [int(p) for p in peaks])
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    size, peaks = done.stdout.split(" ", 1)
+    assert size == "200" and peaks.strip() == "[32]"

@@ -164,6 +164,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
     if not parallel.can_fork():
         return _identify_with(args, _logs(args), _Figures(None))
+    from ..identify import _signal
+
     # one worker, forked first: it reads the log (scipy.io), then imports matplotlib
     # while this process imports IDIM-LS's filters (scipy.signal, the longest import)
     # and fits the log; then it draws the figures
@@ -171,7 +173,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         with deferred():  # the worker forks in submit: no signal may land in the fork
             logs = pool.submit(_logs, args)
         figures = _Figures(pool)
-        import scipy.signal  # noqa: F401
+        _signal.load()
 
         return _identify_with(args, logs.result(), figures)
 
