@@ -117,12 +117,23 @@ def test_fits_are_bit_identical_with_and_without_remembered_simulations(fit, mon
     assert np.array_equal(fast.model, slow.model)
 
 
-def test_identify_hands_over_each_part_once_as_it_exists():
+@pytest.fixture(scope="module")
+def small_run():
+    """identify() on a short synthetic log, split for validation, with its ready calls."""
     log, _ = zoh_log(3000)
+    a, b = log.split(0.5)
     seen = []
     ident = identify(
-        log, models=MODELS, ready=lambda name, result: seen.append((name, type(result).__name__))
+        a,
+        models=MODELS,
+        validation_log=b,
+        ready=lambda name, result: seen.append((name, type(result).__name__)),
     )
+    return ident, seen
+
+
+def test_identify_hands_over_each_part_once_as_it_exists(small_run):
+    ident, seen = small_run
     assert [name for name, _ in seen] == [
         "idim",
         "estimate",
@@ -134,6 +145,27 @@ def test_identify_hands_over_each_part_once_as_it_exists():
     assert dict(seen)["idim"] == "IDIMResult" and dict(seen)["estimate"] == "FrictionEstimate"
     # the fits keep their documented order whatever order they ran in
     assert tuple(ident.fits) == MODELS
+
+
+def test_titles_given_their_height_land_where_matplotlib_puts_them(small_run, monkeypatch):
+    # figures.TITLE_Y skips matplotlib's own title placement (Axes._update_title_position);
+    # the PNG must be the one matplotlib's placement gives (y=None: placed by matplotlib)
+    from nanostage.cli._identify import _draw
+    from nanostage.identify import figures
+
+    ident, _ = small_run
+    est = ident.estimate
+    jobs = [
+        (figures.plot_idim, (ident.idim,)),
+        (figures.plot_stribeck, (est, ident.fits)),
+        (figures.plot_presliding, (est,)),
+        (figures.plot_friction_time, (est,)),
+        (figures.plot_dynamic_fit, (ident.fits["lugre"],)),
+        (figures.plot_validation, (ident.validations,)),
+    ]
+    given = [_draw(job) for job in jobs]
+    monkeypatch.setattr(figures, "TITLE_Y", None)
+    assert [_draw(job) for job in jobs] == given
 
 
 def test_scipy_signal_loads_without_scipy_stats_and_both_still_work():

@@ -24,6 +24,11 @@ if TYPE_CHECKING:  # pragma: no cover
 
 MAX_POINTS = 6000  # scatter points per series (evenly thinned beyond)
 REVERSAL_WINDOW_S = 0.05
+#: titles at the top of their axes, given: matplotlib places an unplaced title by measuring
+#: the axes' tick labels for any on the top side (9 % of the Python calls of drawing the
+#: validation figure); these figures have none there, so the title ends where it would have
+#: (the same PNG bytes, compared with ``cmp``)
+TITLE_Y = 1.0
 
 
 def _thin(n: int, limit: int = MAX_POINTS) -> slice:
@@ -102,7 +107,7 @@ def plot_stribeck(est, fits: dict[str, FitResult] | None = None, ax=None):
             title = f"the {len(curves)} fits coincide (within {spread:.2g} N)"
     ax.set_xlabel("velocity (mm/s)")
     ax.set_ylabel("friction (N)")
-    ax.set_title("friction vs velocity")
+    ax.set_title("friction vs velocity", y=TITLE_Y)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, markerscale=6, title=title, title_fontsize=8)
     return fig
@@ -162,7 +167,9 @@ def plot_presliding(est, ax=None, window: float = REVERSAL_WINDOW_S):
         zoom = f"; zoom ±{lim:.3g} µm: 10x where the friction is half-way between its levels"
     ax.set_xlabel("displacement from the reversal (µm)")
     ax.set_ylabel("friction (N)")
-    ax.set_title(f"pre-sliding around {rev.size} reversals (±{window * 1e3:g} ms)", fontsize=10)
+    ax.set_title(
+        f"pre-sliding around {rev.size} reversals (±{window * 1e3:g} ms)", fontsize=10, y=TITLE_Y
+    )
     if zoom:
         ax.text(0.01, 0.01, zoom[2:], transform=ax.transAxes, fontsize=7, color="0.35")
     ax.grid(alpha=0.3)
@@ -203,7 +210,7 @@ def plot_friction_time(est, ax=None):
     )
     ax.set_xlabel("time (s)")
     ax.set_ylabel("force (N)")
-    ax.set_title("estimated friction over time")
+    ax.set_title("estimated friction over time", y=TITLE_Y)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=4)
     return fig
@@ -257,7 +264,8 @@ def plot_idim(idim: IDIMResult):
     a.set_title(
         f"IDIM-LS: M = {v['mass_kg']:.4g} kg, Fv = {v['viscous_n_s_per_m']:.4g} N s/m, "
         f"Fc = {v['coulomb_force_n']:.4g} N, offset = {v['offset_n']:.3g} N "
-        f"(cutoff {idim.cutoff_hz:.3g} Hz)"
+        f"(cutoff {idim.cutoff_hz:.3g} Hz)",
+        y=TITLE_Y,
     )
     a.legend(fontsize=8)
     a.grid(alpha=0.3)
@@ -265,7 +273,9 @@ def plot_idim(idim: IDIMResult):
     b.plot(idim.time, r, lw=0.5, color="C3")
     b.set_xlabel("time (s)")
     b.set_ylabel("residual (N)")
-    b.set_title(f"residual over the {idim.n_used} samples used, RMS {idim.rms_residual:.3g} N")
+    b.set_title(
+        f"residual over the {idim.n_used} samples used, RMS {idim.rms_residual:.3g} N", y=TITLE_Y
+    )
     b.grid(alpha=0.3)
     return fig
 
@@ -291,7 +301,7 @@ def plot_dynamic_fit(fit: FitResult, ax=None):
     ax.plot(t, fit.model, lw=0.8, color="C2", label=f"{fit.name} simulated")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("friction (N)")
-    ax.set_title(f"{fit.name}: RMS residual {fit.rms_residual:.3g} N")
+    ax.set_title(f"{fit.name}: RMS residual {fit.rms_residual:.3g} N", y=TITLE_Y)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return fig
@@ -321,6 +331,7 @@ def plot_validation(validations: dict[str, Validation]):
             f"{name}: RMS error {val.rms_error:.3g} N, relative error "
             f"{100 * val.relative_error:.2f} %",
             fontsize=9,
+            y=TITLE_Y,
         )
         ax.set_ylabel("force (N)")
         ax.grid(alpha=0.3)
