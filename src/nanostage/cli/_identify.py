@@ -179,7 +179,6 @@ def _cmd_identify(args: argparse.Namespace) -> int:
 
 
 def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> int:
-    from .._version import __version__
     from ..identify.figures import (
         plot_dynamic_fit,
         plot_friction_time,
@@ -190,8 +189,6 @@ def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> 
     )
     from ..identify.pipeline import identify
     from ..identify.plausibility import friction_against_weight
-    from ..identify.report import write_identification_report
-    from ..io import atomic_write_text, staged_directory
 
     steps = Progress(0, "identify")
 
@@ -238,6 +235,11 @@ def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> 
         last.append((CAPTIONS[4], "fit_lugre.png", plot_dynamic_fit, (ident.fits["lugre"],)))
     figures.add(*last)
     warnings = [command_signal_warning(args, log), friction_against_weight(ident.idim)]
+    # imported while the last figures are drawn, not before the fits
+    from .._version import __version__
+    from ..identify.report import write_identification_report
+    from ..io import atomic_write_text, staged_directory
+
     with staged_directory(args.out) as out:
         atomic_write_text(out / "identification.json", ident.to_json())
         stage.to_toml(out / "stage.toml")
