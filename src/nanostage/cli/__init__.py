@@ -227,13 +227,17 @@ def _settle(program: bool) -> None:
 
 
 def run() -> int:
-    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``, then exit.
+    """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``, then the process ends.
+
+    Once the output is flushed the process ends at once (``os._exit``) with the exit
+    status, without the interpreter's teardown; it returns only where that teardown is
+    wanted: under a profiler or tracer (``python -m cProfile``, coverage), or when a
+    standard stream cannot be flushed (the interpreter then reports it).
 
     Returns
     -------
     int
-        Never returns: the process ends with :func:`main`'s exit status (``os._exit``,
-        after flushing standard output and error).
+        The exit status.
     """
     try:
         status = main(sys.argv[1:], program=True)
@@ -241,12 +245,18 @@ def run() -> int:
         status = EXIT_SIGINT
     except Terminated:
         status = EXIT_SIGTERM
-    # the run is cleaned up and reported, its files closed and its pools joined: leave
-    # now, before the interpreter's own shutdown (which restores default signal handling)
-    # can meet a late signal, and without its teardown of every module (0.2 to 0.3 s after
-    # SciPy and numba were loaded, a tenth of `nanostage identify`)
     import os
 
-    sys.stdout.flush()
-    sys.stderr.flush()
+    if sys.getprofile() is not None or sys.gettrace() is not None:
+        return status  # a profiler or coverage writes its data in the teardown
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+    except (OSError, ValueError):  # a closed or broken stream: the interpreter reports it
+        return status
+    # the run is over: its folders are published, its files closed, its worker processes
+    # joined. Leave now: after a signal, before the interpreter's own shutdown (which
+    # restores default signal handling) can meet a late one; after a run, because that
+    # shutdown (tearing down numba's, SciPy's and matplotlib's modules) took 0.17 s of a
+    # warm 4 s `simulate` and nothing in it is the run's
     os._exit(status)
