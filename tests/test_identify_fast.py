@@ -194,3 +194,27 @@ print(y.size, [int(p) for p in peaks])
     assert done.returncode == 0, done.stderr
     size, peaks = done.stdout.split(" ", 1)
     assert size == "200" and peaks.strip() == "[32]"
+
+
+def test_cli_identify_writes_the_same_bytes_with_and_without_its_figure_worker(
+    tmp_path, monkeypatch
+):
+    # the forked worker (log, figures) against everything in this process (no fork):
+    # every file the same bytes but run.json (the time of the run)
+    from nanostage import parallel
+    from nanostage.cli import main
+    from test_identify import write_csv
+
+    log, _ = zoh_log(n=3000)
+    path = write_csv(tmp_path / "a.csv", log)
+
+    def run(out):
+        argv = ["identify", str(path), "--position-column", "qm", "--force-column", "vir"]
+        argv += ["--force-scale", "35.15", "--validate-split", "0.5", "--out", str(out)]
+        assert main(argv) == 0
+        return {p.name: p.read_bytes() for p in out.iterdir() if p.name != "run.json"}
+
+    forked = run(tmp_path / "forked")
+    monkeypatch.setattr(parallel, "can_fork", lambda: False)
+    here = run(tmp_path / "here")
+    assert len(forked) == 11 and here == forked
