@@ -117,8 +117,9 @@ class _Figures:
     written outside it. Without ``fork`` the figures are drawn here, in :meth:`write`.
     """
 
-    def __init__(self, pool) -> None:
+    def __init__(self, pool, shown: str = "") -> None:
         self.pool = pool
+        self.shown = shown  # the output folder, for messages
         self.files: dict[str, str] = {}  # caption -> file name
         self.pending: list[tuple[list[str], Any]] = []  # (file names, future or jobs)
         if pool is not None:
@@ -131,19 +132,46 @@ class _Figures:
         for caption, fname, _, _ in figures:
             self.files[caption] = fname
         names = [fname for _, fname, _, _ in figures]
-        self.pending.append(
-            (names, jobs if self.pool is None else self.pool.submit(_draw_batch, jobs))
-        )
+        if self.pool is None:
+            self.pending.append((names, jobs))
+            return
+        from concurrent.futures.process import BrokenProcessPool
+
+        try:
+            self.pending.append((names, self.pool.submit(_draw_batch, jobs)))
+        except BrokenProcessPool:  # the worker died before: the run cannot finish
+            raise _worker_died(f"drew {', '.join(names)}", self.shown) from None
 
     def write(self, out: Path, order: tuple[str, ...]) -> dict[str, Path]:
-        """Write every figure into ``out``; caption -> path, captions in ``order``."""
+        """Write every figure into ``out`` (the staging folder); caption -> path, the
+        captions in ``order``."""
         from ..io import atomic_write_bytes
 
         for names, job in self.pending:
-            pngs = [_draw(j) for j in job] if self.pool is None else job.result()
+            if self.pool is None:
+                pngs = [_draw(j) for j in job]
+            else:
+                pngs = _result(job, f"drew {', '.join(names) or 'anything'}", self.shown)
             for fname, png in zip(names, pngs or [], strict=False):
                 atomic_write_bytes(out / fname, png)
         return {c: out / self.files[c] for c in order if c in self.files}
+
+
+def _result(future, what: str, out) -> Any:
+    """The worker's result; its death (killed, out of memory) as one line naming ``out``
+    (exit status 2), not a traceback."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise _worker_died(what, out) from None
+
+
+def _worker_died(what: str, out) -> OSError:
+    import errno
+
+    return OSError(errno.ECHILD, f"the figure worker ended before it {what}", str(out))
 
 
 #: the report's order of the figures, whatever order they are drawn in
@@ -172,10 +200,11 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     with parallel.forked_pool(1) as pool:
         with deferred():  # the worker forks in submit: no signal may land in the fork
             logs = pool.submit(_logs, args)
-        figures = _Figures(pool)
+        figures = _Figures(pool, str(args.out))
         _signal.load()
 
-        return _identify_with(args, logs.result(), figures)
+        log = _result(logs, f"read {Path(args.log).name}", args.out)
+        return _identify_with(args, log, figures)
 
 
 def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> int:
