@@ -92,7 +92,7 @@ def _draw(job: tuple[Callable[..., Any], tuple]) -> bytes:
 
     func, fargs = job
     buf = io.BytesIO()
-    # the figure dies with the job: no clear() (save_png's, 15 % of the largest figure)
+    # the figure dies with the job: no clear() (save_png's, a tenth of the largest figure)
     func(*fargs).savefig(buf, format="png", dpi=DPI)
     return buf.getvalue()
 
@@ -108,8 +108,9 @@ def _draw_batch(jobs: list[tuple[Callable[..., Any], tuple]]) -> list[bytes]:
 class _Figures:
     """The run's figures, each drawn as soon as its data exist.
 
-    One worker is forked when the command starts; it imports matplotlib while the log is
-    read and fitted (:func:`_load_matplotlib`), then draws each figure handed to it
+    One worker is forked when the command starts; it reads the log (:func:`_cmd_identify`)
+    and imports matplotlib while this process imports SciPy and fits the log
+    (:func:`_load_matplotlib`), then draws each figure handed to it
     while the later fits run. The figures of the last results are handed over together at
     the end and drawn in parallel by processes the worker forks (they inherit its
     matplotlib: one import in all). The worker gets only a figure's data and sends back
@@ -189,10 +190,11 @@ CAPTIONS = (
 def _cmd_identify(args: argparse.Namespace) -> int:
     from .. import parallel
     from .._signals import deferred
+    from ..identify import _signal
 
     if not parallel.can_fork():
+        _signal.load()
         return _identify_with(args, _logs(args), _Figures(None))
-    from ..identify import _signal
 
     # one worker, forked first: it reads the log (scipy.io), then imports matplotlib
     # while this process imports IDIM-LS's filters (scipy.signal, the longest import)
@@ -203,8 +205,8 @@ def _cmd_identify(args: argparse.Namespace) -> int:
         figures = _Figures(pool, str(args.out))
         _signal.load()
 
-        log = _result(logs, f"read {Path(args.log).name}", args.out)
-        return _identify_with(args, log, figures)
+        read = _result(logs, f"read {Path(args.log).name}", args.out)
+        return _identify_with(args, read, figures)
 
 
 def _identify_with(args: argparse.Namespace, logs: tuple, figures: _Figures) -> int:
