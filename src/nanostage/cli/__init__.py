@@ -226,6 +226,21 @@ def _settle(program: bool) -> None:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
+def _openblas_sleeps() -> None:
+    """OpenBLAS's threads sleep as soon as a call ends instead of spinning (read when
+    numpy and SciPy load their OpenBLAS, so set before either is imported).
+
+    By default each thread busy-waits about 2^28 cycles (~0.1 s) after every threaded
+    call; on two cores shared with the command's own worker processes that spinning took
+    1.3 s of CPU from a 7 s `nanostage identify` (user time 5.7 s against 7.0 s, wall
+    6.1 s against 7.4 s, three pairs of runs). The work is split between the threads as
+    before, so every result is the same bits; a value the user set is kept.
+    """
+    import os
+
+    os.environ.setdefault("OPENBLAS_THREAD_TIMEOUT", "4")  # OpenBLAS's least: 2^4 cycles
+
+
 def run() -> int:
     """The ``nanostage`` program: :func:`main` on ``sys.argv[1:]``, then the process ends.
 
@@ -239,6 +254,7 @@ def run() -> int:
     int
         The exit status.
     """
+    _openblas_sleeps()
     try:
         status = main(sys.argv[1:], program=True)
     except KeyboardInterrupt:  # a second signal while the first was being reported
