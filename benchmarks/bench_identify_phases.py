@@ -5,8 +5,10 @@ process, warm, and stamps each line it prints on standard error (``identify: IDI
 ``observer and RTS smoother``, each fit, ``figures and report``) with the time since the
 start; the last row is the process's end, with the CPU time (user + system) of the
 command and every process it started. Each phase runs from its line to the next. The
-best of ``--runs`` runs (by total wall time) is printed; with ``--compare PYTHON``
-another checkout's install runs alternately, under the same load.
+best of ``--runs`` runs (by total wall time) is printed, with the mean CPU time of all
+runs; with ``--compare PYTHON`` another checkout's install runs alternately, under the same
+load, and with ``--compare-env VAR=VALUE`` this install runs alternately with that
+variable added to its environment.
 
 Run: ``.venv/bin/python benchmarks/bench_identify_phases.py [--runs 3] [--compare
 ../main/.venv/bin/python]`` (the data: ``--data DIR`` or ``NANOSTAGE_DATA``, default
@@ -28,7 +30,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_commands import ROOT, commands
 
 
-def timeline(python: str, data: Path, out: Path) -> tuple[list[tuple[float, str]], float]:
+def timeline(
+    python: str, data: Path, out: Path, env: dict | None = None
+) -> tuple[list[tuple[float, str]], float]:
     """``([(seconds, progress line)], cpu seconds)`` of one run of the command."""
     import bench_commands
 
@@ -40,7 +44,12 @@ def timeline(python: str, data: Path, out: Path) -> tuple[list[tuple[float, str]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen(
-        argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, cwd=ROOT
+        argv,
+        stderr=subprocess.PIPE,
+        stdout=subprocess.DEVNULL,
+        text=True,
+        cwd=ROOT,
+        env=None if env is None else {**os.environ, **env},
     )
     rows = [(0.0, "start: interpreter, imports, the log")]
     for line in proc.stderr:
@@ -66,24 +75,42 @@ def main() -> None:
     parser.add_argument(
         "--compare", metavar="PYTHON", default=None, help="another checkout's interpreter"
     )
+    parser.add_argument(
+        "--compare-env",
+        metavar="VAR=VALUE",
+        default=None,
+        help="run this install alternately with VAR=VALUE in its environment",
+    )
     args = parser.parse_args()
-    pythons = [sys.executable] + ([args.compare] if args.compare else [])
+    # (label, interpreter, extra environment)
+    setups = [("this", sys.executable, None)]
+    if args.compare:
+        setups.append((f"other: {args.compare}", args.compare, None))
+    if args.compare_env:
+        var, _, value = args.compare_env.partition("=")
+        setups.append((f"this with {var}={value}", sys.executable, {var: value}))
     best: dict[str, tuple[list[tuple[float, str]], float]] = {}
+    cpus: dict[str, list[float]] = {label: [] for label, _, _ in setups}
     with tempfile.TemporaryDirectory() as tmp:
-        for py in pythons:
-            timeline(py, args.data, Path(tmp) / "warm")  # numba cache, file cache
+        for _, py, env in setups:
+            timeline(py, args.data, Path(tmp) / "warm", env)  # numba cache, file cache
         for run in range(args.runs):
-            for py in pythons:
-                rows, cpu = timeline(py, args.data, Path(tmp) / f"run{run}{len(best)}")
-                if py not in best or rows[-1][0] < best[py][0][-1][0]:
-                    best[py] = (rows, cpu)
-    for py in pythons:
-        rows, cpu = best[py]
-        print(f"{'this' if py == sys.executable else 'other'}: {py}, best of {args.runs}")
+            for i, (label, py, env) in enumerate(setups):
+                rows, cpu = timeline(py, args.data, Path(tmp) / f"run{run}-{i}", env)
+                cpus[label].append(cpu)
+                if label not in best or rows[-1][0] < best[label][0][-1][0]:
+                    best[label] = (rows, cpu)
+    for label, py, _ in setups:
+        rows, cpu = best[label]
+        print(f"{label} ({py}), best of {args.runs}")
         for i, (t, text) in enumerate(rows):
             span = f"{rows[i + 1][0] - t:6.2f} s" if i + 1 < len(rows) else ""
             print(f"  {t:6.2f}  {text:<44} {span}")
-        print(f"  CPU time of the command and its processes: {cpu:.2f} s")
+        mean = sum(cpus[label]) / len(cpus[label])
+        print(
+            f"  CPU time of the command and its processes: {cpu:.2f} s "
+            f"(mean of all runs {mean:.2f} s)"
+        )
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
 
 

@@ -231,10 +231,11 @@ def _openblas_sleeps() -> None:
     numpy and SciPy load their OpenBLAS, so set before either is imported).
 
     By default each thread busy-waits about 2^28 cycles (~0.1 s) after every threaded
-    call; on two cores shared with the command's own worker processes that spinning took
-    1.3 s of CPU from a 7 s `nanostage identify` (user time 5.7 s against 7.0 s, wall
-    6.1 s against 7.4 s, three pairs of runs). The work is split between the threads as
-    before, so every result is the same bits; a value the user set is kept.
+    call; on two cores shared with the command's own worker processes that spinning cost
+    `nanostage identify` about 0.9 s of CPU (mean 7.10 s against 8.00 s with the default
+    28, four runs each: ``benchmarks/bench_identify_phases.py --runs 4 --compare-env
+    OPENBLAS_THREAD_TIMEOUT=28``, load average 3.5). The work is split between the
+    threads as before, so every result is the same bits; a value the user set is kept.
     """
     import os
 
