@@ -17,14 +17,13 @@ joined on the way out (no zombie).
 from __future__ import annotations
 
 import errno
-import io
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from ..report.plotting import DPI
+from ..report.plotting import png_bytes
 
 
 def load_matplotlib() -> None:
@@ -50,13 +49,7 @@ def render_png(job: tuple[Callable[..., Any], tuple, dict]) -> bytes:
         resolution of :func:`nanostage.report.plotting.save_png`).
     """
     func, args, kwargs = job
-    fig = func(*args, **kwargs)
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format="png", dpi=DPI)
-    finally:
-        fig.clear()  # a pyplot-free figure: nothing to close
-    return buf.getvalue()
+    return png_bytes(func(*args, **kwargs))
 
 
 class FigureProcess:

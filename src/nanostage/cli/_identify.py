@@ -86,15 +86,10 @@ def _load_matplotlib() -> None:
 
 def _draw(job: tuple[Callable[..., Any], tuple]) -> bytes:
     """The PNG of one figure ``func(*fargs)``, as ``save_png`` renders it."""
-    import io
-
-    from ..report.plotting import DPI
+    from ..report.plotting import png_bytes
 
     func, fargs = job
-    buf = io.BytesIO()
-    # the figure dies with the job: no clear() (save_png's, a tenth of the largest figure)
-    func(*fargs).savefig(buf, format="png", dpi=DPI)
-    return buf.getvalue()
+    return png_bytes(func(*fargs))
 
 
 def _draw_batch(jobs: list[tuple[Callable[..., Any], tuple]]) -> list[bytes]:

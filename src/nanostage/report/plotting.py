@@ -58,8 +58,35 @@ def new_figure(figsize: tuple[float, float], rows: int, cols: int, **kwargs):
     return fig, axes
 
 
+def png_bytes(fig, dpi: int = DPI) -> bytes:
+    """Render ``fig`` to PNG and release the figure.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure (its axes are removed afterwards).
+    dpi : int
+        Resolution (dots per inch).
+
+    Returns
+    -------
+    bytes
+        The PNG file's content (what ``fig.savefig(path, dpi=dpi)`` writes).
+    """
+    buf = io.BytesIO()
+    try:
+        fig.savefig(buf, format="png", dpi=dpi)
+    finally:
+        # the figure is referenced by no registry: taking its axes off drops its artists
+        # (fig.clear() would also rebuild every axes' ticks first, 40 ms a figure)
+        for ax in tuple(fig.axes):
+            fig.delaxes(ax)
+    return buf.getvalue()
+
+
 def save_png(fig, path: Path, dpi: int = DPI) -> Path:
-    """Render ``fig`` to PNG, write it atomically and release the figure.
+    """Render ``fig`` to PNG (:func:`png_bytes`), write it atomically and release the
+    figure.
 
     Parameters
     ----------
@@ -75,12 +102,4 @@ def save_png(fig, path: Path, dpi: int = DPI) -> Path:
     pathlib.Path
         The file written.
     """
-    buf = io.BytesIO()
-    try:
-        fig.savefig(buf, format="png", dpi=dpi)
-    finally:
-        # the figure is referenced by no registry: taking its axes off drops its artists
-        # (fig.clear() would also rebuild every axes' ticks first, 40 ms a figure)
-        for ax in tuple(fig.axes):
-            fig.delaxes(ax)
-    return atomic_write_bytes(Path(path), buf.getvalue())
+    return atomic_write_bytes(Path(path), png_bytes(fig, dpi))
