@@ -26,14 +26,21 @@ def step_lugre(p, s, v, dt):
     ``dt`` and ``sigma0``; ``|z|`` never exceeds ``max(|z0|, g(v)/sigma0)``.
     Output: ``F = sigma0 z + sigma1 dz/dt + sigma2 v`` at the end of the step.
     """
+    z, zdot = bristle_step(p, s[Z], v, dt)
+    s[Z] = z
+    return p[SIGMA0] * z + p[SIGMA1] * zdot + p[SIGMA2] * v
+
+
+@njit(cache=True, inline="always")
+def bristle_step(p, z, v, dt):
+    """The bristle deflection ``z`` after ``dt`` at held ``v``, and its rate ``dz/dt`` then
+    (the state part of :func:`step_lugre`: it reads only ``sigma0`` and the Stribeck curve).
+    """
     sigma0 = p[SIGMA0]
-    z = s[Z]
     g = stribeck_g(v, p[FC], p[FS], p[VS], p[DELTA])
     a = sigma0 * abs(v) / g
     z_ss = sgn(v) * g / sigma0
     # z <- z + (z_ss - z)(1 - exp(-a dt)), expm1 keeps it exact for small a dt
     z = z - (z_ss - z) * math.expm1(-a * dt)
-    s[Z] = z
     # dz/dt = v - sigma0 |v| z / g(v)
-    zdot = v - a * z
-    return sigma0 * z + p[SIGMA1] * zdot + p[SIGMA2] * v
+    return z, v - a * z
